@@ -1,0 +1,1 @@
+"""Controllers for the mobile operational-space-formulation project."""

@@ -1,0 +1,340 @@
+"""Operational-space formulation (OSF) math, in plain numpy.
+
+These functions implement SPEC section 2 so that the controller systems and the tests can
+share one definition without a simulator. Conventions:
+
+- Wrenches and twists are 6-vectors in Drake order ``[rotational(3); translational(3)]``.
+- ``J`` is the 6 x n spatial velocity Jacobian of the operational point in world.
+- ``M`` is the n x n symmetric positive definite joint-space inertia of the controller's
+  model, with the sign convention ``M qddot + b + g = Gamma``.
+
+The controller calls :func:`osf_terms` once per 1 ms tick, so the functions avoid needless
+copies, but they validate shapes: a silently broadcast 9 x 9 against 6 x 9 is far more
+expensive to debug than the check is to run.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+TASK_DIM = 6
+"""Rows of a spatial Jacobian: three rotational, three translational."""
+
+_SYMMETRY_RTOL = 1e-9
+"""Relative asymmetry tolerated in M; Drake's CalcMassMatrix is symmetric to rounding."""
+
+_ROTATION_ATOL = 1e-6
+"""Tolerance on R R^T = I for task-frame rotations (poses arrive as float64)."""
+
+_SMALL_VECTOR_NORM = 1e-8
+"""Below this |quaternion vector| the rotation angle uses its series expansion."""
+
+
+def _as_float_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
+    """Returns ``value`` as a float64 array of ``shape`` (no copy if already one)."""
+    array = np.asarray(value, dtype=np.float64)
+    if array.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
+    return array
+
+
+def _as_matrix(name: str, value: ArrayLike, rows: int | None, cols: int | None) -> FloatArray:
+    """Returns ``value`` as a 2-D float64 array; None leaves that dimension free."""
+    array = np.asarray(value, dtype=np.float64)
+    if (
+        array.ndim != 2
+        or (rows is not None and array.shape[0] != rows)
+        or (cols is not None and array.shape[1] != cols)
+    ):
+        expected = ("n" if rows is None else rows, "n" if cols is None else cols)
+        raise ValueError(f"{name} must have shape {expected}, got {array.shape}")
+    return array
+
+
+def _freeze(array: FloatArray) -> FloatArray:
+    # The dataclass is frozen; making the arrays read-only keeps one tick's terms from
+    # being edited in place by a consumer and silently corrupting another consumer.
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True)
+class OsfTerms:
+    """Operational-space quantities for one configuration (SPEC section 2, [2, eq. 2]).
+
+    Attributes:
+        Lambda: 6 x 6 operational-space inertia, ``(J M^-1 J^T)^-1`` (floored).
+        Jbar: n x 6 dynamically consistent generalized inverse, ``M^-1 J^T Lambda``.
+        N: n x n null-space projector, ``I - Jbar J``; torques enter as ``N^T Gamma0``.
+        Minv_JT: n x 6, ``M^-1 J^T``, kept because callers need it for accelerations.
+        eigenvalues: 6 eigenvalues of ``J M^-1 J^T`` before flooring, ascending.
+        floored: True if any eigenvalue was below the floor (near a singularity).
+    """
+
+    Lambda: FloatArray
+    Jbar: FloatArray
+    N: FloatArray
+    Minv_JT: FloatArray
+    eigenvalues: FloatArray
+    floored: bool
+
+
+def osf_terms(M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6) -> OsfTerms:
+    """Computes Lambda, Jbar and N, bounded near kinematic singularities.
+
+    ``Lambda`` is built from the eigendecomposition of ``J M^-1 J^T`` with each eigenvalue
+    replaced by ``max(lam, eig_floor)``, so ``||Lambda||_2 <= 1 / eig_floor`` for any J.
+    When every eigenvalue is at least ``eig_floor`` the result is the exact formula.
+
+    The floor is absolute and applies to the mixed-unit matrix ``J M^-1 J^T`` (rotational
+    rows in 1/(kg m^2), translational in 1/kg); it is meant to be far below the values
+    seen away from singularities, not to regularise ordinary configurations.
+
+    Raises:
+        ValueError: if shapes mismatch, an input is not finite, ``eig_floor <= 0``, or
+            ``M`` is not symmetric positive definite.
+    """
+    M = np.asarray(M, dtype=np.float64)
+    J = np.asarray(J, dtype=np.float64)
+    if M.ndim != 2 or M.shape[0] != M.shape[1] or M.shape[0] == 0:
+        raise ValueError(f"M must be a non-empty square matrix, got shape {M.shape}")
+    n = M.shape[0]
+    if J.shape != (TASK_DIM, n):
+        raise ValueError(f"J must have shape {(TASK_DIM, n)} to match M, got {J.shape}")
+    if not eig_floor > 0.0:
+        raise ValueError(f"eig_floor must be positive, got {eig_floor}")
+    # numpy's cholesky returns NaN rather than raising on non-finite input.
+    if not (np.isfinite(M).all() and np.isfinite(J).all()):
+        raise ValueError("M and J must be finite")
+    # cholesky reads only the lower triangle, so an asymmetric M would pass unnoticed.
+    scale = np.abs(M).max()
+    if np.abs(M - M.T).max() > _SYMMETRY_RTOL * scale:
+        raise ValueError("M must be symmetric")
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError as e:
+        raise ValueError(f"M must be symmetric positive definite: {e}") from None
+
+    # With M = L L^T: Y = L^-1 J^T, so J M^-1 J^T = Y^T Y, which is positive
+    # semidefinite by construction (rounding cannot make it indefinite by more than
+    # eps-level), and M^-1 J^T = L^-T Y. numpy has no triangular solve; LU on a 9 x 9
+    # triangular factor is cheap and exact enough.
+    Y = np.linalg.solve(L, J.T)
+    Minv_JT = np.linalg.solve(L.T, Y)
+    JMJ = Y.T @ Y
+    JMJ = 0.5 * (JMJ + JMJ.T)
+
+    eigenvalues, V = np.linalg.eigh(JMJ)
+    floored = bool(eigenvalues[0] < eig_floor)
+    inv_eigenvalues = 1.0 / np.maximum(eigenvalues, eig_floor)
+    Lambda = (V * inv_eigenvalues) @ V.T
+
+    Jbar = Minv_JT @ Lambda
+    N = np.eye(n) - Jbar @ J
+    return OsfTerms(
+        Lambda=_freeze(Lambda),
+        Jbar=_freeze(Jbar),
+        N=_freeze(N),
+        Minv_JT=_freeze(Minv_JT),
+        eigenvalues=_freeze(eigenvalues),
+        floored=floored,
+    )
+
+
+def osf_matrices(
+    M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Returns ``(Lambda, Jbar, N)``; see :func:`osf_terms`."""
+    terms = osf_terms(M, J, eig_floor=eig_floor)
+    return terms.Lambda, terms.Jbar, terms.N
+
+
+def torque_command(J: ArrayLike, F: ArrayLike, N: ArrayLike, Gamma0: ArrayLike) -> FloatArray:
+    """Returns joint torques ``Gamma = J^T F + N^T Gamma0`` ([2, eq. 1])."""
+    J = _as_matrix("J", J, TASK_DIM, None)
+    n = J.shape[1]
+    F = _as_float_array("F", F, (TASK_DIM,))
+    N = _as_float_array("N", N, (n, n))
+    Gamma0 = _as_float_array("Gamma0", Gamma0, (n,))
+    return J.T @ F + N.T @ Gamma0
+
+
+def velocity_command(Jbar: ArrayLike, dx: ArrayLike, N: ArrayLike, dq0: ArrayLike) -> FloatArray:
+    """Returns joint velocities ``dq = Jbar dx + N dq0`` ([3, eq. 4])."""
+    Jbar = _as_matrix("Jbar", Jbar, None, TASK_DIM)
+    n = Jbar.shape[0]
+    dx = _as_float_array("dx", dx, (TASK_DIM,))
+    N = _as_float_array("N", N, (n, n))
+    dq0 = _as_float_array("dq0", dq0, (n,))
+    return Jbar @ dx + N @ dq0
+
+
+def selection_matrices(R_WF: ArrayLike, motion_mask: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Returns ``(Omega, Omegabar)``, the motion and force selection matrices in world.
+
+    ``motion_mask`` holds six 0/1 flags ``[rx, ry, rz, x, y, z]`` about/along the axes of
+    task frame F (1: motion-controlled, 0: force-controlled). Each 3 x 3 block of Omega is
+    ``R_WF diag(mask) R_WF^T``, and ``Omegabar = I - Omega``.
+
+    Raises:
+        ValueError: on bad shapes, a mask entry other than 0 or 1, or a non-orthonormal
+            ``R_WF``.
+    """
+    R_WF = _as_float_array("R_WF", R_WF, (3, 3))
+    mask = _as_float_array("motion_mask", motion_mask, (TASK_DIM,))
+    if not np.all((mask == 0.0) | (mask == 1.0)):
+        raise ValueError(f"motion_mask entries must be 0 or 1, got {mask}")
+    if not np.allclose(R_WF @ R_WF.T, np.eye(3), rtol=0.0, atol=_ROTATION_ATOL):
+        raise ValueError("R_WF must be a rotation matrix (R R^T = I)")
+    Omega = np.zeros((TASK_DIM, TASK_DIM))
+    # Scaling R's columns by the mask is R diag(mask) without forming diag(mask).
+    Omega[:3, :3] = (R_WF * mask[:3]) @ R_WF.T
+    Omega[3:, 3:] = (R_WF * mask[3:]) @ R_WF.T
+    Omegabar = np.eye(TASK_DIM) - Omega
+    return Omega, Omegabar
+
+
+def orientation_error(R_WA: ArrayLike, R_WD: ArrayLike) -> FloatArray:
+    """Returns the rotation vector (axis * angle, in world) of ``R_WA @ R_WD.T``.
+
+    This is the rotation taking the desired frame D to the actual frame A, so for
+    ``R_WA = expm(skew(e)) @ R_WD`` with ``|e| < pi`` it returns ``e``, and a PD law uses
+    ``-kp * e``. The angle is in ``[0, pi]``; at exactly pi either axis sign is valid.
+    """
+    R_WA = _as_float_array("R_WA", R_WA, (3, 3))
+    R_WD = _as_float_array("R_WD", R_WD, (3, 3))
+    R = R_WA @ R_WD.T
+    # Shepperd's method: extract the quaternion from the largest of the four diagonal
+    # combinations, which keeps the divisor >= 1/2 and is well conditioned at every
+    # angle, unlike acos((trace - 1) / 2), which loses the axis near 0 and near pi.
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    candidates = (trace, R[0, 0], R[1, 1], R[2, 2])
+    k = int(np.argmax(candidates))
+    if k == 0:
+        w = 0.5 * np.sqrt(max(1.0 + trace, 0.0))
+        s = 0.25 / w
+        v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) * s
+    elif k == 1:
+        x = 0.5 * np.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0))
+        s = 0.25 / x
+        w = (R[2, 1] - R[1, 2]) * s
+        v = np.array([x, (R[0, 1] + R[1, 0]) * s, (R[0, 2] + R[2, 0]) * s])
+    elif k == 2:
+        y = 0.5 * np.sqrt(max(1.0 - R[0, 0] + R[1, 1] - R[2, 2], 0.0))
+        s = 0.25 / y
+        w = (R[0, 2] - R[2, 0]) * s
+        v = np.array([(R[0, 1] + R[1, 0]) * s, y, (R[1, 2] + R[2, 1]) * s])
+    else:
+        z = 0.5 * np.sqrt(max(1.0 - R[0, 0] - R[1, 1] + R[2, 2], 0.0))
+        s = 0.25 / z
+        w = (R[1, 0] - R[0, 1]) * s
+        v = np.array([(R[0, 2] + R[2, 0]) * s, (R[1, 2] + R[2, 1]) * s, z])
+    # q and -q are the same rotation; w >= 0 picks the angle in [0, pi].
+    if w < 0.0:
+        w, v = -w, -v
+    v_norm = float(np.linalg.norm(v))
+    if v_norm < _SMALL_VECTOR_NORM:
+        # angle / |v| = 2 atan2(|v|, w) / |v| -> 2 / w, with relative error |v|^2 / 3.
+        return (2.0 / w) * v
+    # atan2 of the unnormalised quaternion is scale-free, so a slightly non-orthonormal
+    # R still yields the right angle.
+    angle = 2.0 * np.arctan2(v_norm, w)
+    return (angle / v_norm) * v
+
+
+def operational_bias(
+    Jbar: ArrayLike, b: ArrayLike, Lambda: ArrayLike, Jdot_v: ArrayLike
+) -> FloatArray:
+    """Returns ``mu = Jbar^T b - Lambda Jdot_v`` ([2, eq. 3]).
+
+    ``b`` is the Coriolis/centrifugal generalized force with ``M qddot + b + g = Gamma``;
+    ``Jdot_v`` is ``Jdot qdot``, the spatial bias acceleration of the operational point.
+    """
+    Jbar = _as_matrix("Jbar", Jbar, None, TASK_DIM)
+    n = Jbar.shape[0]
+    b = _as_float_array("b", b, (n,))
+    Lambda = _as_float_array("Lambda", Lambda, (TASK_DIM, TASK_DIM))
+    Jdot_v = _as_float_array("Jdot_v", Jdot_v, (TASK_DIM,))
+    return Jbar.T @ b - Lambda @ Jdot_v
+
+
+def operational_gravity(Jbar: ArrayLike, g: ArrayLike) -> FloatArray:
+    """Returns ``p = Jbar^T g``, with g signed so that ``M qddot + b + g = Gamma``."""
+    Jbar = _as_matrix("Jbar", Jbar, None, TASK_DIM)
+    n = Jbar.shape[0]
+    g = _as_float_array("g", g, (n,))
+    return Jbar.T @ g
+
+
+def quadratic_potential(q: ArrayLike, q_d: ArrayLike, k: ArrayLike) -> tuple[float, FloatArray]:
+    """Returns ``(V, grad V)`` for ``V = 1/2 sum_i k_i (q_i - q_d_i)^2``.
+
+    ``k`` is a scalar or one stiffness per joint. The paper's eq. 9, ``V = k_d q4^2``, is
+    this potential with ``k = 2 k_d`` on that joint and 0 elsewhere. The null-space
+    command is ``-grad``.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim != 1:
+        raise ValueError(f"q must be a vector, got shape {q.shape}")
+    q_d = _as_float_array("q_d", q_d, q.shape)
+    k = np.asarray(k, dtype=np.float64)
+    if k.shape not in ((), q.shape):
+        raise ValueError(f"k must be a scalar or have shape {q.shape}, got {k.shape}")
+    error = q - q_d
+    grad = k * error
+    V = 0.5 * float(error @ grad)
+    return V, grad
+
+
+def force_pi_step(
+    integral: ArrayLike,
+    error: ArrayLike,
+    dt: float,
+    limit: ArrayLike,
+    *,
+    in_contact: bool,
+) -> FloatArray:
+    """Advances the force-error integral by one step, with anti-windup and contact reset.
+
+    Returns ``clip(integral + error * dt, -limit, limit)`` elementwise, or zeros when not
+    ``in_contact`` (so a new contact starts without stale wind-up). ``limit`` is a scalar
+    or one bound per entry, in the units of the integral (e.g. N s); it may be inf.
+    The input array is not modified.
+    """
+    integral = np.asarray(integral, dtype=np.float64)
+    error = _as_float_array("error", error, integral.shape)
+    limit = np.asarray(limit, dtype=np.float64)
+    if limit.shape not in ((), integral.shape):
+        raise ValueError(
+            f"limit must be a scalar or have shape {integral.shape}, got {limit.shape}"
+        )
+    if not np.all(limit >= 0.0):
+        raise ValueError(f"limit must be non-negative, got {limit}")
+    if not dt >= 0.0:
+        raise ValueError(f"dt must be non-negative, got {dt}")
+    if not in_contact:
+        return np.zeros_like(integral)
+    return np.clip(integral + error * dt, -limit, limit)
+
+
+def saturate(tau: ArrayLike, limit: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Clips ``tau`` elementwise to ``[-limit, limit]``; returns ``(tau_sat, saturated)``.
+
+    A non-finite entry of ``tau`` becomes 0 and is flagged saturated, so one NaN from an
+    upstream computation cannot reach the actuators. ``limit`` is a scalar or one
+    non-negative bound per entry (inf means unlimited).
+    """
+    tau = np.asarray(tau, dtype=np.float64)
+    limit = np.asarray(limit, dtype=np.float64)
+    if limit.shape not in ((), tau.shape):
+        raise ValueError(f"limit must be a scalar or have shape {tau.shape}, got {limit.shape}")
+    if not np.all(limit >= 0.0):
+        raise ValueError(f"limit must be non-negative, got {limit}")
+    finite = np.isfinite(tau)
+    tau_finite = np.where(finite, tau, 0.0)
+    tau_sat = np.clip(tau_finite, -limit, limit)
+    saturated = ~finite | (np.abs(tau_finite) > limit)
+    return tau_sat, saturated

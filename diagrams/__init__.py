@@ -1,0 +1,1 @@
+"""Diagrams and programs: the simulated station, the experiments and the command line."""

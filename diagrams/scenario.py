@@ -1,0 +1,195 @@
+"""Typed scenario: everything a run is made of, loaded from YAML over defaults.
+
+Scenarios are read with ``pydrake.common.yaml.yaml_load_typed``, so an unknown key is an
+error; :func:`validate_scenario` then checks sizes and ranges and names the bad field.
+"""
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+
+from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from models import NUM_JOINTS, SCENES
+
+
+class ScenarioError(ValueError):
+    """A scenario field is missing, unknown, mistyped or out of range."""
+
+
+def _default_plant_config() -> MultibodyPlantConfig:
+    # 'lagged' honours PD-controlled actuators ('tamsi' silently ignores them) and is the
+    # cheapest approximation that does; hydroelastic contact with point fallback.
+    return MultibodyPlantConfig(
+        time_step=1e-3,
+        discrete_contact_approximation="lagged",
+        contact_model="hydroelastic_with_fallback",
+    )
+
+
+@dataclass(kw_only=True)
+class BaseActuatorConfig:
+    """The base's PD-controlled actuators, used as velocity loops (p = 0)."""
+
+    # Velocity gain of the x and y actuators, N s/m, > 0. Implicit in the plant's solver, so
+    # stiff gains stay stable.
+    kd_translation: float = 2.0e4
+    # Velocity gain of the theta actuator, N m s/rad, > 0.
+    kd_rotation: float = 2.0e3
+
+
+@dataclass(kw_only=True)
+class ControllerModelConfig:
+    """How the controller's own model of the robot differs from the simulated one."""
+
+    # "diagonal": the base contributes only diag(m, m, I_zz about the yaw axis) to the
+    # joint-space inertia, as in the paper; "full": the base's inertia as simulated.
+    base_inertia: str = "diagonal"
+    # Scale on the base (chassis) mass in the controller's model, > 0; 1 is the true mass.
+    base_mass_scale: float = 1.0
+
+
+BASE_INERTIA_MODES = ("diagonal", "full")
+
+# A pose with the pad resting on the canopy's crown, facing it from -Y (see README).
+DEFAULT_Q0 = [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+
+
+@dataclass(kw_only=True)
+class Scenario:
+    """One simulated run: plant, scene, initial state and the station's settings."""
+
+    # MultibodyPlant settings; time_step in (0, 1e-3] s, a discrete approximation that
+    # honours PD actuators (lagged, sap or similar).
+    plant: MultibodyPlantConfig = field(default_factory=_default_plant_config)
+    # Environment: "canopy", "table" or "empty".
+    scene: str = "canopy"
+    # Initial positions [x m, y m, theta rad, q1..q6 rad], 9 values.
+    q0: list[float] = field(default_factory=lambda: list(DEFAULT_Q0))
+    # Initial velocities, 9 values, SI units.
+    v0: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
+    base_actuator: BaseActuatorConfig = field(default_factory=BaseActuatorConfig)
+    controller_model: ControllerModelConfig = field(default_factory=ControllerModelConfig)
+    # Simulated time, s, > 0.
+    duration_s: float = 2.0
+
+
+ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ScenarioError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+def _check_vector(name: str, value: list[float], size: int) -> None:
+    if len(value) != size:
+        raise ScenarioError(f"{name} must have {size} values, got {len(value)}")
+    if not all(math.isfinite(v) for v in value):
+        raise ScenarioError(f"{name} must be finite, got {value!r}")
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Checks sizes and ranges; raises ScenarioError naming the first bad field."""
+    step = scenario.plant.time_step
+    if not (math.isfinite(step) and 0 < step <= 1e-3):
+        raise ScenarioError(f"plant.time_step must be in (0, 0.001] s, got {step!r}")
+    if scenario.plant.discrete_contact_approximation not in ALLOWED_APPROXIMATIONS:
+        raise ScenarioError(
+            "plant.discrete_contact_approximation must be one of "
+            f"{', '.join(ALLOWED_APPROXIMATIONS)}, got "
+            f"{scenario.plant.discrete_contact_approximation!r}"
+        )
+    if scenario.scene not in SCENES:
+        raise ScenarioError(f"scene must be one of {', '.join(SCENES)}, got {scenario.scene!r}")
+    _check_vector("q0", scenario.q0, NUM_JOINTS)
+    _check_vector("v0", scenario.v0, NUM_JOINTS)
+    _check_positive("base_actuator.kd_translation", scenario.base_actuator.kd_translation)
+    _check_positive("base_actuator.kd_rotation", scenario.base_actuator.kd_rotation)
+    if scenario.controller_model.base_inertia not in BASE_INERTIA_MODES:
+        raise ScenarioError(
+            "controller_model.base_inertia must be one of "
+            f"{', '.join(BASE_INERTIA_MODES)}, got {scenario.controller_model.base_inertia!r}"
+        )
+    _check_positive("controller_model.base_mass_scale", scenario.controller_model.base_mass_scale)
+    _check_positive("duration_s", scenario.duration_s)
+    return scenario
+
+
+def _schema_fields(schema: type) -> dict[str, object] | None:
+    if dataclasses.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    if hasattr(schema, "__fields__"):  # Drake's bound structs, e.g. MultibodyPlantConfig
+        return {f.name: f.type for f in schema.__fields__}
+    return None
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def check_yaml_fields(raw: object, schema: type, path: str = "") -> None:
+    """Walks untyped YAML against ``schema``; raises ScenarioError naming the first field
+    that is unknown or of the wrong kind (Drake's own messages do not say where)."""
+    fields = _schema_fields(schema)
+    if fields is None:
+        return
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{path or 'scenario'} must be a mapping, got {raw!r}")
+    for key, value in raw.items():
+        name = f"{path}.{key}" if path else str(key)
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise ScenarioError(f"unknown field {name!r} (known here: {known})")
+        kind = fields[key]
+        origin = typing.get_origin(kind)
+        if kind is float and not _is_number(value):
+            raise ScenarioError(f"{name} must be a number, got {value!r}")
+        if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
+            raise ScenarioError(f"{name} must be an integer, got {value!r}")
+        if kind is bool and not isinstance(value, bool):
+            raise ScenarioError(f"{name} must be true or false, got {value!r}")
+        if kind is str and not isinstance(value, str):
+            raise ScenarioError(f"{name} must be a string, got {value!r}")
+        if origin is list and typing.get_args(kind) == (float,):
+            if not (isinstance(value, list) and all(_is_number(v) for v in value)):
+                raise ScenarioError(f"{name} must be a list of numbers, got {value!r}")
+        if _schema_fields(kind) is not None:
+            check_yaml_fields(value, kind, name)
+
+
+def load_scenario(
+    *,
+    filename: str | None = None,
+    data: str | None = None,
+    defaults: Scenario | None = None,
+    child_name: str | None = None,
+) -> Scenario:
+    """Loads a Scenario from a YAML file or string, layered over ``defaults``.
+
+    Unknown keys and mistyped values raise ScenarioError with Drake's message, which names
+    the field.
+    """
+    base = defaults if defaults is not None else Scenario()
+    try:
+        raw = yaml_load(filename=filename, data=data)
+    except (RuntimeError, OSError) as e:
+        raise ScenarioError(f"cannot read scenario: {e}") from None
+    if child_name is not None:
+        if not isinstance(raw, dict) or child_name not in raw:
+            raise ScenarioError(f"no scenario named {child_name!r}")
+        raw = raw[child_name]
+    check_yaml_fields(raw or {}, Scenario)
+    try:
+        scenario = yaml_load_typed(
+            schema=Scenario,
+            filename=filename,
+            data=data,
+            child_name=child_name,
+            defaults=dataclasses.replace(base),
+        )
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise ScenarioError(str(e).strip().splitlines()[0]) from None
+    return validate_scenario(scenario)

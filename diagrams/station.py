@@ -1,0 +1,179 @@
+"""The simulated station (plant + scene graph + scene) and the controller's own model.
+
+``make_station`` builds the hardware stand-in: everything the controllers talk to.
+``make_controller_plant`` builds the robot model the controllers compute with: the same
+files, no scene, and a base inertia chosen by configuration so model mismatch is a setting.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import (
+    Frame,
+    PdControllerGains,
+    RigidBody,
+    RotationalInertia,
+    SpatialInertia,
+)
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+
+import models
+from diagrams.scenario import Scenario, validate_scenario
+
+BASE_BODY = "chassis"
+
+
+def _configure_base_actuators(
+    plant: MultibodyPlant, base: models.ModelInstanceIndex, scenario: Scenario
+) -> None:
+    """Makes the base actuators velocity loops (PD with p = 0); must precede Finalize."""
+    gains = scenario.base_actuator
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        if actuator.model_instance() != base:
+            continue
+        kd = gains.kd_rotation if actuator.joint().name() == "theta" else gains.kd_translation
+        actuator.set_controller_gains(PdControllerGains(p=0.0, d=kd))
+
+
+def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
+    """The simulated robot and scene as a Diagram named ``station``.
+
+    Exported ports: inputs ``arm_torque`` (6, N m) and ``base_desired_state``
+    ([x, y, theta, xdot, ydot, thetadot]; with p = 0 gains only the velocities act);
+    outputs ``state`` (18, [q; v]), ``reaction_forces``, ``contact_results`` and
+    ``body_poses``. With a Meshcat, the illustration geometry, the collision geometry
+    (hidden by default) and contact forces are drawn.
+    """
+    validate_scenario(scenario)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
+    parser = Parser(plant)
+    robot = models.add_mobile_puma(plant, parser)
+    parser.AddModels(url=models.SCENES[scenario.scene])
+    _configure_base_actuators(plant, robot.base, scenario)
+    plant.Finalize()
+    plant.SetDefaultPositions(np.asarray(scenario.q0))
+
+    builder.ExportInput(plant.get_actuation_input_port(robot.arm), "arm_torque")
+    builder.ExportInput(plant.get_desired_state_input_port(robot.base), "base_desired_state")
+    builder.ExportOutput(plant.get_state_output_port(), "state")
+    builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+        )
+        MeshcatVisualizer.AddToBuilder(
+            builder,
+            scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(
+                role=Role.kProximity,
+                prefix="collision",
+                visible_by_default=False,
+                show_hydroelastic=True,
+                publish_period=1 / 32,
+            ),
+        )
+        ContactVisualizer.AddToBuilder(
+            builder,
+            plant,
+            meshcat,
+            ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=100.0),
+        )
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
+
+
+def station_plant(station: Diagram) -> MultibodyPlant:
+    """The MultibodyPlant inside a station diagram."""
+    return station.GetSubsystemByName("plant")
+
+
+@dataclass
+class ControllerPlant:
+    """The controller's model: a plant, a context holding its chosen base inertia, and the
+    frames the controllers use. The context is a template: each controller clones it."""
+
+    plant: MultibodyPlant
+    context: Context
+    tool_tip: Frame
+    robot: models.MobilePuma
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Arm effort limits (6, N m) from the model."""
+        return np.array(
+            [
+                self.plant.get_joint_actuator(i).effort_limit()
+                for i in self.plant.GetJointActuatorIndices(self.robot.arm)
+            ]
+        )
+
+
+def diagonal_base_inertia(M_BBo_B: SpatialInertia) -> SpatialInertia:
+    """The base inertia the paper's controller assumes: COM moved onto the yaw axis (same
+    height), principal axes aligned, the yaw inertia about the axis kept. The chassis then
+    adds exactly diag(m, m, I_zz) to the base block of the joint-space inertia."""
+    mass = M_BBo_B.get_mass()
+    p_BoBcm = M_BBo_B.get_com()
+    I_BBcm = M_BBo_B.CalcRotationalInertia().ShiftToCenterOfMass(mass, p_BoBcm)
+    Izz_axis = I_BBcm.get_moments()[2] + mass * (p_BoBcm[0] ** 2 + p_BoBcm[1] ** 2)
+    Ixx, Iyy, _ = I_BBcm.get_moments()
+    p_new = np.array([0.0, 0.0, p_BoBcm[2]])
+    return SpatialInertia.MakeFromCentralInertia(
+        mass, p_new, RotationalInertia(Ixx, Iyy, Izz_axis)
+    )
+
+
+def make_controller_plant(scenario: Scenario) -> ControllerPlant:
+    """The robot model the controllers compute with (no scene, no contact, no SceneGraph).
+
+    Built from the same model files as the station; ``scenario.controller_model`` chooses
+    the base inertia (``diagonal`` as in the paper, or ``full``) and a base mass scale.
+    """
+    validate_scenario(scenario)
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    robot = models.add_mobile_puma(plant, parser)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    config = scenario.controller_model
+    chassis: RigidBody = plant.GetBodyByName(BASE_BODY, robot.base)
+    M_BBo_B = chassis.default_spatial_inertia()
+    if config.base_inertia == "diagonal":
+        M_BBo_B = diagonal_base_inertia(M_BBo_B)
+    if config.base_mass_scale != 1.0:
+        s = config.base_mass_scale
+        M_BBo_B = SpatialInertia(
+            s * M_BBo_B.get_mass(), M_BBo_B.get_com(), M_BBo_B.get_unit_inertia()
+        )
+    chassis.SetSpatialInertiaInBodyFrame(context, M_BBo_B)
+    plant.SetPositions(context, np.asarray(scenario.q0))
+    return ControllerPlant(
+        plant=plant,
+        context=context,
+        tool_tip=plant.GetFrameByName("tool_tip", robot.tool),
+        robot=robot,
+    )
+
+
+def tool_pose(plant: MultibodyPlant, context: Context) -> RigidTransform:
+    """X_WT of the operational point ``tool_tip``."""
+    return plant.CalcRelativeTransform(
+        context, plant.world_frame(), plant.GetFrameByName("tool_tip")
+    )

@@ -1,0 +1,94 @@
+"""``mobile-osf station``: the robot and scene, passively held, to look at before any of the
+paper's controllers run. A joint-space inverse-dynamics controller (Drake's) holds the arm at
+its initial pose with the pad resting on the canopy; the base is held still."""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
+
+from diagrams.scenario import Scenario
+from diagrams.station import make_controller_plant, make_station, station_plant, tool_pose
+from models import NUM_JOINTS
+
+
+@dataclass
+class StationSummary:
+    """What the passive demo measured."""
+
+    duration_s: float
+    wall_s: float
+    tool_position_W: np.ndarray
+    contact_force_N: float
+    num_contact_faces: int
+
+
+def make_station_demo(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
+    """Station + a joint PD with gravity compensation holding ``scenario.q0``."""
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
+    model = make_controller_plant(scenario)
+    n = NUM_JOINTS
+    hold = builder.AddNamedSystem(
+        "hold",
+        InverseDynamicsController(
+            model.plant,
+            kp=np.full(n, 400.0),
+            ki=np.zeros(n),
+            kd=np.full(n, 40.0),
+            has_reference_acceleration=False,
+        ),
+    )
+    desired = np.concatenate([scenario.q0, np.zeros(n)])
+    target = builder.AddNamedSystem("target", ConstantVectorSource(desired))
+    select_arm = builder.AddNamedSystem("select_arm", MatrixGain(np.eye(n)[3:, :]))
+    base_hold = builder.AddNamedSystem(
+        "base_hold", ConstantVectorSource(np.concatenate([scenario.q0[:3], np.zeros(3)]))
+    )
+    builder.Connect(station.GetOutputPort("state"), hold.get_input_port_estimated_state())
+    builder.Connect(target.get_output_port(), hold.get_input_port_desired_state())
+    builder.Connect(hold.get_output_port_control(), select_arm.get_input_port())
+    builder.Connect(select_arm.get_output_port(), station.GetInputPort("arm_torque"))
+    builder.Connect(base_hold.get_output_port(), station.GetInputPort("base_desired_state"))
+    diagram = builder.Build()
+    diagram.set_name("station_demo")
+    return diagram
+
+
+def run_station_demo(
+    *, scenario: Scenario, duration_s: float, meshcat: Meshcat | None = None
+) -> StationSummary:
+    """Simulates the passive demo and returns what it saw."""
+    diagram = make_station_demo(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=32.0)
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration_s)
+    wall = time.perf_counter() - start
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    station = diagram.GetSubsystemByName("station")
+    plant = station_plant(station)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    force = np.zeros(3)
+    faces = 0
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        force += info.F_Ac_W().translational()
+        faces += info.contact_surface().num_faces()
+    return StationSummary(
+        duration_s=duration_s,
+        wall_s=wall,
+        tool_position_W=tool_pose(plant, plant_context).translation(),
+        contact_force_N=float(np.linalg.norm(force)),
+        num_contact_faces=faces,
+    )

@@ -1,0 +1,2 @@
+# No environment: free-motion experiments.
+directives: []
