@@ -1,0 +1,335 @@
+"""The operational-space torque controller over the whole arm+base (paper eq. 1, 3, 7, 8)."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+from controllers import osf
+from controllers.layouts import (
+    NUM_ARM,
+    NUM_BASE,
+    NUM_JOINTS,
+    OsfTick,
+    PostureReference,
+    TaskReference,
+)
+
+
+@dataclass(kw_only=True)
+class OsfGains:
+    """Gains and rates of :class:`OsfTorqueController`."""
+
+    # Update period of the torque loop, s, in (0, 0.01]; the paper's servo ran at 1 kHz.
+    period_s: float = 1e-3
+    # Natural frequency of the unit-mass motion PD, rad/s, > 0 (paper: 45).
+    wn: float = 45.0
+    # Damping ratio of the motion PD, > 0 (paper: "slightly underdamped").
+    zeta: float = 0.9
+    # Force PI (eq. 8) on force-controlled translational axes: proportional gain,
+    # (m/s^2)/N, >= 0; integral gain, (m/s^2)/(N s), >= 0; velocity damping, 1/s, >= 0.
+    kp_force: float = 0.3
+    ki_force: float = 6.0
+    kv_force: float = 25.0
+    # The same for moment-controlled rotational axes: (rad/s^2)/(N m), /(N m s), 1/s.
+    kp_moment: float = 3.0
+    ki_moment: float = 60.0
+    kv_moment: float = 25.0
+    # Anti-windup: |integral of force error| <= this, N s (moments: N m s), >= 0.
+    force_integral_limit: float = 2.0
+    moment_integral_limit: float = 0.2
+    # Contact is made above contact_on_N and lost below contact_off_N along the
+    # force-controlled translational axes (hysteresis), N, 0 <= off <= on.
+    contact_on_N: float = 2.0
+    contact_off_N: float = 0.5
+    # Out of contact the force axes approach along the desired force at this speed, m/s, >= 0.
+    approach_speed_mps: float = 0.03
+    # Null space: stiffness per unit posture weight, N m/rad, >= 0, and joint damping on the
+    # arm joints, N m s/rad, >= 0. The base joints get no null torque: it is never applied.
+    null_stiffness: float = 20.0
+    null_damping: float = 1.0
+    # Floor on the eigenvalues of J A^-1 J^T (bounds Lambda near singularities), > 0. Absolute,
+    # in mixed units (1/kg, 1/(kg m^2)); well-conditioned poses are far above it.
+    eig_floor: float = 1e-3
+
+    @property
+    def kp(self) -> float:
+        return self.wn**2
+
+    @property
+    def kv(self) -> float:
+        return 2.0 * self.zeta * self.wn
+
+    def validate(self, prefix: str = "gains") -> None:
+        """Raises ValueError naming the first field out of range."""
+        if not (math.isfinite(self.period_s) and 0 < self.period_s <= 0.01):
+            raise ValueError(f"{prefix}.period_s must be in (0, 0.01] s, got {self.period_s!r}")
+        for name in ("wn", "zeta", "eig_floor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{prefix}.{name} must be > 0, got {value!r}")
+        for name in (
+            "kp_force", "ki_force", "kv_force", "kp_moment", "ki_moment", "kv_moment",
+            "force_integral_limit", "moment_integral_limit", "contact_on_N", "contact_off_N",
+            "approach_speed_mps", "null_stiffness", "null_damping",
+        ):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{prefix}.{name} must be >= 0, got {value!r}")
+        if self.contact_off_N > self.contact_on_N:
+            raise ValueError(
+                f"{prefix}.contact_off_N must be <= contact_on_N ({self.contact_on_N}), "
+                f"got {self.contact_off_N!r}"
+            )
+
+
+DIAGNOSTICS = (
+    # Position error p - p_d in world (masked), m, and orientation error (rotation vector), rad.
+    "ex", "ey", "ez", "erx", "ery", "erz",
+    # Wrench error (measured - desired) in the task frame, [m; f], on force axes, else 0.
+    "emx", "emy", "emz", "efx", "efy", "efz",
+    # 1 while in contact (hysteresis on the force-axis force), else 0.
+    "in_contact",
+    # Smallest eigenvalue of J A^-1 J^T and 1 when the singularity floor was active.
+    "min_eig", "floored",
+    # 1 where the arm torque was clipped at its effort limit (6), 1 if any input was non-finite.
+    "sat1", "sat2", "sat3", "sat4", "sat5", "sat6", "nonfinite",
+)  # fmt: skip
+
+
+class OsfTorqueController(LeafSystem):
+    """Operational-space force/motion control of ``tool_tip`` over all 9 joints.
+
+    .. pydrake_system::
+
+        name: OsfTorqueController
+        input_ports:
+        - state
+        - wrench
+        - task_reference
+        - posture_reference
+        output_ports:
+        - arm_torque
+        - diagnostics
+        - osf_tick
+        - full_torque
+
+    Every ``period_s`` (1 kHz) it computes, on the controller's model, the joint-space
+    inertia A, the world Jacobian J of tool_tip, Lambda, Jbar and N, then
+    ``Gamma = J^T F + N^T Gamma0`` (Gamma0: gravity, posture stiffness, joint damping) with
+    ``F = Lambda (Omega F*_motion + Omegabar F*_force) + mu + p + Omegabar F_desired``.
+    ``arm_torque`` is ``Gamma[3:9]`` clipped at the effort limits, held between ticks;
+    ``Gamma[0:3]`` is discarded since the base only takes velocity commands.
+
+    Inputs: ``state`` [q; v] (18); ``wrench`` the measured contact wrench [m; f] the tool
+    applies to the environment, about tool_tip, expressed in world (ForceSensor's
+    ``wrench_tool_tip``); ``task_reference`` (layouts.TaskReference); ``posture_reference``
+    (layouts.PostureReference, optional: without it there is only joint damping).
+    Outputs: ``diagnostics`` (names in :data:`DIAGNOSTICS`) and ``osf_tick``
+    (layouts.OsfTick: this tick's J, Jbar, N and tool pose, for the velocity controller);
+    ``full_torque`` the whole Gamma (9, before saturation, base entries included), for logs
+    and for checking the law against the model's dynamics.
+
+    Force axes use a PI on the wrench error with velocity damping and anti-windup; when the
+    force along the force-controlled translational axes falls below ``contact_off_N`` the
+    integral resets and those axes approach along the desired force at
+    ``approach_speed_mps``, while moment axes hold the reference orientation.
+    """
+
+    def __init__(self, controller_plant, gains: OsfGains | None = None):
+        super().__init__()
+        self._gains = gains if gains is not None else OsfGains()
+        self._gains.validate()
+        self._plant = controller_plant.plant
+        # Scratch context for the controller's model (the one accepted piece of data on self:
+        # it is overwritten from the state input at every tick before any use).
+        self._plant_context = controller_plant.context.Clone()
+        self._tool = controller_plant.tool_tip
+        self._world = self._plant.world_frame()
+        self._effort_limits = controller_plant.effort_limits
+        n = NUM_JOINTS
+        self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
+        self._wrench_port = self.DeclareVectorInputPort(name="wrench", size=6)
+        self._task_port = self.DeclareVectorInputPort(
+            name="task_reference", size=TaskReference.size()
+        )
+        self._posture_port = self.DeclareVectorInputPort(
+            name="posture_reference", size=PostureReference.size()
+        )
+        self._torque_index = self.DeclareDiscreteState(NUM_ARM)
+        self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
+        self._tick_index = self.DeclareDiscreteState(OsfTick.size())
+        # Force-error integral in the task frame [m; f] and the contact flag.
+        self._integral_index = self.DeclareDiscreteState(6)
+        self._contact_index = self.DeclareDiscreteState(1)
+        self._gamma_index = self.DeclareDiscreteState(n)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._gains.period_s, offset_sec=0.0, update=self._update
+        )
+        self.DeclareStateOutputPort("arm_torque", self._torque_index)
+        self.DeclareStateOutputPort("diagnostics", self._diag_index)
+        self.DeclareStateOutputPort("osf_tick", self._tick_index)
+        self.DeclareStateOutputPort("full_torque", self._gamma_index)
+        self._task_slices = TaskReference.slices()
+        self._posture_slices = PostureReference.slices()
+        self._tick_slices = OsfTick.slices()
+        g = self._gains
+        self._kp_wrench = np.array([g.kp_moment] * 3 + [g.kp_force] * 3)
+        self._ki_wrench = np.array([g.ki_moment] * 3 + [g.ki_force] * 3)
+        self._kv_wrench = np.array([g.kv_moment] * 3 + [g.kv_force] * 3)
+        self._integral_limit = np.array(
+            [g.moment_integral_limit] * 3 + [g.force_integral_limit] * 3
+        )
+
+    @property
+    def gains(self) -> OsfGains:
+        return self._gains
+
+    def force_integral(self, context: Context) -> np.ndarray:
+        """The force-error integral [m; f] in the task frame, N s (N m s)."""
+        return context.get_discrete_state(self._integral_index).get_value().copy()
+
+    def set_force_integral(self, context: Context, value: np.ndarray) -> None:
+        """Sets the force-error integral (e.g. to start a run from a known state)."""
+        context.SetDiscreteState(self._integral_index, np.asarray(value, float))
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        g = self._gains
+        n = NUM_JOINTS
+        x = self._state_port.Eval(context)
+        wrench_W = self._wrench_port.Eval(context)
+        ref = self._task_port.Eval(context)
+        nonfinite = not (
+            np.all(np.isfinite(x)) and np.all(np.isfinite(wrench_W)) and np.all(np.isfinite(ref))
+        )
+        if nonfinite:
+            # Never pass NaN on: hold zero arm torque (the brakes of a real arm would do
+            # better), keep the last tick, and say so.
+            diag = np.zeros(len(DIAGNOSTICS))
+            diag[DIAGNOSTICS.index("nonfinite")] = 1.0
+            discrete_state.set_value(self._torque_index, np.zeros(NUM_ARM))
+            discrete_state.set_value(self._diag_index, diag)
+            discrete_state.set_value(self._gamma_index, np.zeros(n))
+            return
+        q, v = x[:n], x[n:]
+        plant, ctx = self._plant, self._plant_context
+        plant.SetPositionsAndVelocities(ctx, x)
+        M = plant.CalcMassMatrix(ctx)
+        J = plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, self._tool, np.zeros(3), self._world, self._world
+        )
+        Jdot_v = plant.CalcBiasSpatialAcceleration(
+            ctx, JacobianWrtVariable.kV, self._tool, np.zeros(3), self._world, self._world
+        ).get_coeffs()
+        b = plant.CalcBiasTerm(ctx)
+        grav = -plant.CalcGravityGeneralizedForces(ctx)
+        X_WT = plant.CalcRelativeTransform(ctx, self._world, self._tool)
+        R_WT = X_WT.rotation().matrix()
+        p_WT = X_WT.translation()
+        terms = osf.osf_terms(M, J, eig_floor=g.eig_floor)
+        V_WT = J @ v
+
+        s = self._task_slices
+        p_WD = ref[s["p_WD"]]
+        R_WD = ref[s["R_WD"]].reshape(3, 3)
+        V_WD = ref[s["V_WD"]]
+        A_WD = ref[s["A_WD"]]
+        wrench_d_F = ref[s["wrench_d_F"]]
+        mask = ref[s["motion_mask_F"]]
+        R_WF = R_WT if ref[s["task_frame_is_tool"]][0] > 0.5 else np.eye(3)
+        Omega, Omegabar = osf.selection_matrices(R_WF, mask)
+
+        # Motion PD (eq. 7), unit mass, world frame.
+        e_p = ref[s["position_mask_W"]] * (p_WT - p_WD)
+        e_R = osf.orientation_error(R_WT, R_WD)
+        e = np.concatenate([e_R, e_p])
+        F_motion = A_WD - g.kv * (V_WT - V_WD) - g.kp * e
+
+        # Force PI (eq. 8) in the task frame, with damping and anti-windup.
+        def to_F(w):
+            return np.concatenate([R_WF.T @ w[:3], R_WF.T @ w[3:]])
+
+        def to_W(w):
+            return np.concatenate([R_WF @ w[:3], R_WF @ w[3:]])
+
+        force_axes = mask < 0.5
+        wrench_F = to_F(wrench_W)
+        V_F = to_F(V_WT)
+        error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
+        translational = force_axes.copy()
+        translational[:3] = False
+        contact_force = float(np.linalg.norm(wrench_F[translational]))
+        was_in_contact = context.get_discrete_state(self._contact_index).get_value()[0] > 0.5
+        if not translational.any():
+            in_contact = True
+        elif was_in_contact:
+            in_contact = contact_force >= g.contact_off_N
+        else:
+            in_contact = contact_force >= g.contact_on_N
+        integral = context.get_discrete_state(self._integral_index).get_value()
+        integral = osf.force_pi_step(
+            integral, error_F, g.period_s, self._integral_limit, in_contact=in_contact
+        )
+        if in_contact:
+            F_force_F = -self._kp_wrench * error_F - self._ki_wrench * integral
+            F_force_F -= self._kv_wrench * V_F
+            F_force = to_W(np.where(force_axes, F_force_F, 0.0))
+            F_desired = Omegabar @ to_W(wrench_d_F)
+        else:
+            # Approach: force axes track a bounded speed along the desired force; moment axes
+            # hold the reference orientation, which is all an unknown surface allows.
+            v_approach_F = np.zeros(6)
+            v_approach_F[3:] = g.approach_speed_mps * np.sign(wrench_d_F[3:])
+            rot_axes = force_axes & ~translational
+            F_force_F = np.where(translational, -self._kv_wrench * (V_F - v_approach_F), 0.0)
+            F_force_F += np.where(rot_axes, to_F(F_motion), 0.0)
+            F_force = to_W(F_force_F)
+            F_desired = np.zeros(6)
+
+        mu = osf.operational_bias(terms.Jbar, b, terms.Lambda, Jdot_v)
+        p = osf.operational_gravity(terms.Jbar, grav)
+        F = terms.Lambda @ (Omega @ F_motion + F_force) + mu + p + F_desired
+
+        # Null space: gravity (so that, with no error, Gamma = g exactly: J^T p holds only
+        # the task part of it), posture stiffness and damping, on the arm joints only.
+        if self._posture_port.HasValue(context):
+            post = self._posture_port.Eval(context)
+            ps = self._posture_slices
+            Gamma0 = -g.null_stiffness * post[ps["k"]] * (q - post[ps["q_d"]])
+            Gamma0 -= g.null_damping * (v - post[ps["v_d"]])
+        else:
+            Gamma0 = -g.null_damping * v
+        Gamma0 += grav
+        Gamma0[:NUM_BASE] = 0.0
+        Gamma = osf.torque_command(J, F, terms.N, Gamma0)
+        tau, saturated = osf.saturate(Gamma[NUM_BASE:], self._effort_limits)
+
+        diag = np.concatenate(
+            [
+                e_p,
+                e_R,
+                error_F,
+                [1.0 if in_contact else 0.0, terms.eigenvalues[0], 1.0 if terms.floored else 0.0],
+                saturated.astype(float),
+                [0.0],
+            ]
+        )
+        tick = np.concatenate(
+            [q, p_WT, R_WT.reshape(9), V_WT, J.reshape(-1), terms.Jbar.reshape(-1),
+             terms.N.reshape(-1)]
+        )  # fmt: skip
+        discrete_state.set_value(self._torque_index, tau)
+        discrete_state.set_value(self._diag_index, diag)
+        discrete_state.set_value(self._tick_index, tick)
+        discrete_state.set_value(self._integral_index, integral)
+        discrete_state.set_value(self._contact_index, [1.0 if in_contact else 0.0])
+        discrete_state.set_value(self._gamma_index, Gamma)
+
+
+def diagnostics_index(name: str) -> int:
+    """Index of a named entry in the ``diagnostics`` output."""
+    return DIAGNOSTICS.index(name)
+
+

@@ -1,0 +1,244 @@
+"""OsfTorqueController on the controller's model at fixed states (no simulator)."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from controllers import osf
+from controllers.layouts import PostureReference, TaskReferenceValue
+from controllers.osf_torque_controller import (
+    DIAGNOSTICS,
+    OsfGains,
+    OsfTorqueController,
+    diagnostics_index,
+)
+from diagrams.scenario import Scenario
+from diagrams.station import make_controller_plant
+
+N = 9
+
+
+@pytest.fixture(scope="module")
+def model():
+    scenario = Scenario()
+    scenario.controller_model.base_inertia = "full"
+    return make_controller_plant(scenario)
+
+
+def _tool_pose(model, q):
+    ctx = model.context.Clone()
+    model.plant.SetPositions(ctx, q)
+    X = model.plant.CalcRelativeTransform(ctx, model.plant.world_frame(), model.tool_tip)
+    return X.translation(), X.rotation().matrix()
+
+
+def _dut(model, gains=None):
+    dut = OsfTorqueController(model, gains)
+    ctx = dut.CreateDefaultContext()
+    return dut, ctx
+
+
+def _fix(dut, ctx, x, ref, wrench=None, posture=None):
+    dut.GetInputPort("state").FixValue(ctx, x)
+    dut.GetInputPort("wrench").FixValue(ctx, np.zeros(6) if wrench is None else wrench)
+    dut.GetInputPort("task_reference").FixValue(ctx, ref.pack())
+    if posture is not None:
+        dut.GetInputPort("posture_reference").FixValue(ctx, posture)
+
+
+def _tick(dut, ctx):
+    """One periodic update applied to ``ctx``; returns (arm torque, full Gamma, diagnostics)
+    read from the output ports."""
+    ctx.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(ctx))
+    return [
+        dut.GetOutputPort(name).Eval(ctx).copy()
+        for name in ("arm_torque", "full_torque", "diagnostics")
+    ]
+
+
+def _dynamics(model, x):
+    ctx = model.context.Clone()
+    model.plant.SetPositionsAndVelocities(ctx, x)
+    plant = model.plant
+    M = plant.CalcMassMatrix(ctx)
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx, JacobianWrtVariable.kV, model.tool_tip, np.zeros(3), plant.world_frame(),
+        plant.world_frame(),
+    )  # fmt: skip
+    Jdot_v = plant.CalcBiasSpatialAcceleration(
+        ctx, JacobianWrtVariable.kV, model.tool_tip, np.zeros(3), plant.world_frame(),
+        plant.world_frame(),
+    ).get_coeffs()  # fmt: skip
+    b = plant.CalcBiasTerm(ctx)
+    g = -plant.CalcGravityGeneralizedForces(ctx)
+    return M, J, Jdot_v, b, g
+
+
+def test_zero_error_gives_gravity_compensation_only(model):
+    """At rest on the reference, Gamma is exactly the model's gravity torque."""
+    q = np.array(Scenario().q0)
+    p, R = _tool_pose(model, q)
+    dut, ctx = _dut(model)
+    _fix(dut, ctx, np.concatenate([q, np.zeros(N)]), TaskReferenceValue.hold(p, R))
+    tau, gamma, diag = _tick(dut, ctx)
+    _, _, _, _, g = _dynamics(model, np.concatenate([q, np.zeros(N)]))
+    np.testing.assert_allclose(gamma, g, atol=1e-9)
+    np.testing.assert_allclose(tau, g[3:], atol=1e-9)
+    assert diag[diagnostics_index("nonfinite")] == 0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_position_error_gives_decoupled_pd_task_acceleration(model, seed):
+    """With the full model, the task acceleration J qddot + Jdot v that Gamma causes equals
+    the unit-mass PD command, axis by axis (a pure error on one axis moves only that axis)."""
+    rng = np.random.default_rng(seed)
+    q = np.array(Scenario().q0) + 0.05 * rng.standard_normal(N)
+    v = 0.1 * rng.standard_normal(N)
+    x = np.concatenate([q, v])
+    p, R = _tool_pose(model, q)
+    gains = OsfGains()
+    M, J, Jdot_v, b, g = _dynamics(model, x)
+    V = J @ v
+    offset = np.zeros(3)
+    offset[seed % 3] = 0.01
+    ref = TaskReferenceValue.hold(p - offset, R)
+    dut, ctx = _dut(model, gains)
+    _fix(dut, ctx, x, ref)
+    _, gamma, _ = _tick(dut, ctx)
+    qddot = np.linalg.solve(M, gamma - b - g)
+    task_accel = J @ qddot + Jdot_v
+    expected = -gains.kv * V - gains.kp * np.concatenate([np.zeros(3), offset])
+    np.testing.assert_allclose(task_accel, expected, atol=1e-6)
+
+
+def test_force_axes_apply_setpoint_plus_pi(model):
+    """On a force-controlled axis the operational force is Lambda (-kpf e - kif int e)
+    plus the desired force and gravity; the motion axes get the PD."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    p, R = _tool_pose(model, q)
+    gains = OsfGains()
+    ref = TaskReferenceValue(
+        p_WD=p, R_WD=R, V_WD=np.zeros(6), A_WD=np.zeros(6), position_mask_W=np.ones(3),
+        wrench_d_F=np.array([0, 0, 0, 0, 0, -15.0]),
+        motion_mask_F=np.array([1, 1, 1, 1, 1, 0.0]), task_frame_is_tool=False,
+    )  # fmt: skip
+    measured = np.array([0, 0, 0, 0, 0, -12.0])  # in contact, 3 N short of the setpoint
+    dut, ctx = _dut(model, gains)
+    _fix(dut, ctx, x, ref, wrench=measured)
+    _, gamma, diag = _tick(dut, ctx)
+    M, J, _, _, g = _dynamics(model, x)
+    terms = osf.osf_terms(M, J, eig_floor=gains.eig_floor)
+    F = terms.Jbar.T @ gamma  # Jbar^T N^T = 0: the operational force alone
+    e = -12.0 - -15.0
+    integral = e * gains.period_s
+    f_star = np.zeros(6)
+    f_star[5] = -gains.kp_force * e - gains.ki_force * integral
+    F_d = np.array([0, 0, 0, 0, 0, -15.0])
+    expected = terms.Lambda @ f_star + terms.Jbar.T @ g + F_d
+    np.testing.assert_allclose(F, expected, atol=1e-6)
+    assert diag[diagnostics_index("in_contact")] == 1
+    assert diag[diagnostics_index("efz")] == pytest.approx(3.0)
+
+
+def test_lost_contact_resets_integral_and_approaches_at_bounded_speed(model):
+    """Below contact_off_N the integral is zero and the force axis is a velocity loop toward
+    the surface at approach_speed_mps: at that speed, the force-axis command is gravity only."""
+    q = np.array(Scenario().q0)
+    p, R = _tool_pose(model, q)
+    gains = OsfGains()
+    M, J, _, _, _ = _dynamics(model, np.concatenate([q, np.zeros(N)]))
+    # A joint velocity that moves the tool straight down at the approach speed.
+    V_des = np.array([0, 0, 0, 0, 0, -gains.approach_speed_mps])
+    v = np.linalg.lstsq(J, V_des, rcond=None)[0]
+    x = np.concatenate([q, v])
+    ref = TaskReferenceValue(
+        p_WD=p, R_WD=R, V_WD=np.zeros(6), A_WD=np.zeros(6), position_mask_W=np.ones(3),
+        wrench_d_F=np.array([0, 0, 0, 0, 0, -10.0]),
+        motion_mask_F=np.array([1, 1, 1, 1, 1, 0.0]), task_frame_is_tool=False,
+    )  # fmt: skip
+    dut, ctx = _dut(model, gains)
+    dut.set_force_integral(ctx, np.full(6, 0.5))  # a stale integral
+    _fix(dut, ctx, x, ref, wrench=np.zeros(6))
+    _, gamma, diag = _tick(dut, ctx)
+    np.testing.assert_array_equal(dut.force_integral(ctx), 0)
+    Mfull, J, Jdot_v, b, g = _dynamics(model, x)
+    qddot = np.linalg.solve(Mfull, gamma - b - g)
+    task_accel = J @ qddot + Jdot_v
+    assert abs(task_accel[5]) < 1e-6  # already at the approach speed: no push
+    assert diag[diagnostics_index("in_contact")] == 0
+
+
+def test_torques_never_exceed_limits(model):
+    """A huge error saturates at the effort limits and says so."""
+    q = np.array(Scenario().q0)
+    p, R = _tool_pose(model, q)
+    dut, ctx = _dut(model)
+    _fix(dut, ctx, np.concatenate([q, np.zeros(N)]), TaskReferenceValue.hold(p + 0.5, R))
+    tau, _, diag = _tick(dut, ctx)
+    assert np.all(np.abs(tau) <= model.effort_limits + 1e-12)
+    sat = diag[diagnostics_index("sat1") : diagnostics_index("sat6") + 1]
+    assert sat.any()
+    np.testing.assert_array_equal(np.abs(tau[sat > 0]), model.effort_limits[sat > 0])
+
+
+def test_wrist_singularity_gives_finite_bounded_output(model):
+    """With q5 = 0 and the forearm upright, joints 4 and 6 and the base yaw share one axis:
+    J loses rank. The output is finite and the floor is reported."""
+    q = np.array([0, 0, 0, 0, 0.3, -0.3, 0.2, 0.0, 0])
+    p, R = _tool_pose(model, q)
+    dut, ctx = _dut(model)
+    _fix(dut, ctx, np.concatenate([q, np.zeros(N)]), TaskReferenceValue.hold(p + 0.01, R))
+    tau, gamma, diag = _tick(dut, ctx)
+    assert np.all(np.isfinite(gamma))
+    assert diag[diagnostics_index("floored")] == 1
+
+
+def test_nonfinite_input_gives_zero_torque_and_flag(model):
+    q = np.array(Scenario().q0)
+    p, R = _tool_pose(model, q)
+    dut, ctx = _dut(model)
+    x = np.concatenate([q, np.zeros(N)])
+    x[4] = np.nan
+    _fix(dut, ctx, x, TaskReferenceValue.hold(p, R))
+    tau, _, diag = _tick(dut, ctx)
+    np.testing.assert_array_equal(tau, 0)
+    assert diag[diagnostics_index("nonfinite")] == 1
+
+
+def test_null_space_posture_torque_causes_no_task_acceleration(model):
+    """Posture stiffness acts through N^T: it changes Gamma but not J qddot + Jdot v."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    p, R = _tool_pose(model, q)
+    ref = TaskReferenceValue.hold(p, R)
+    posture = np.zeros(PostureReference.size())
+    s = PostureReference.slices()
+    posture[s["q_d"]] = q + 0.3
+    posture[s["k"]] = 1.0
+    dut, ctx = _dut(model)
+    _fix(dut, ctx, x, ref, posture=posture)
+    _, gamma, _ = _tick(dut, ctx)
+    M, J, Jdot_v, b, g = _dynamics(model, x)
+    assert np.linalg.norm(gamma - g) > 1.0  # the posture torque is there...
+    np.testing.assert_allclose(J @ np.linalg.solve(M, gamma - b - g) + Jdot_v, 0, atol=1e-8)
+
+
+def test_period_and_held_output(model):
+    """Updates every 1 ms; outputs are state (no direct feedthrough)."""
+    dut, _ = _dut(model)
+    assert dut.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == pytest.approx(1e-3)
+    for i in range(dut.num_input_ports()):
+        for o in range(dut.num_output_ports()):
+            assert not dut.HasDirectFeedthrough(i, o)
+    assert len(DIAGNOSTICS) == dut.GetOutputPort("diagnostics").size()
+
+
+@pytest.mark.parametrize(
+    "field, value", [("wn", -1.0), ("period_s", 0.0), ("kp_force", -0.1), ("contact_off_N", 5.0)]
+)
+def test_bad_gains_name_the_field(model, field, value):
+    gains = OsfGains()
+    setattr(gains, field, value)
+    with pytest.raises(ValueError, match=field):
+        OsfTorqueController(model, gains)
