@@ -3,6 +3,7 @@ with its +Z along a given direction. Used to choose initial configurations and b
 reach tests; never by the controllers, which do not know the surface."""
 
 import numpy as np
+from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
@@ -15,12 +16,14 @@ def solve_tool_pose(
     q_guess: np.ndarray,
     *,
     base_fixed: np.ndarray | None = None,
+    R_WT: np.ndarray | None = None,
     position_tolerance: float = 1e-4,
     angle_tolerance: float = 1e-3,
 ) -> tuple[bool, np.ndarray]:
     """Solves for q with tool_tip at ``p_WT`` and tool +Z along ``z_W``.
 
-    ``base_fixed`` pins [x, y, theta]; otherwise the base is free. Returns (success, q).
+    ``base_fixed`` pins [x, y, theta]; otherwise the base is free. ``R_WT``, if given, fixes
+    the whole orientation (then ``z_W`` must be its third column). Returns (success, q).
     """
     ik = InverseKinematics(plant, with_joint_limits=True)
     tool = plant.GetFrameByName("tool_tip")
@@ -30,6 +33,10 @@ def solve_tool_pose(
     ik.AddAngleBetweenVectorsConstraint(
         tool, np.array([0.0, 0.0, 1.0]), world, np.asarray(z_W, float), 0.0, angle_tolerance
     )
+    if R_WT is not None:
+        ik.AddOrientationConstraint(
+            tool, RotationMatrix(), world, RotationMatrix(np.asarray(R_WT)), angle_tolerance
+        )
     q = ik.q()
     prog = ik.get_mutable_prog()
     if base_fixed is not None:

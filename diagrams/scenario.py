@@ -12,6 +12,11 @@ from dataclasses import dataclass, field
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from controllers.base_velocity_servo import BaseServoConfig
+from controllers.force_sensor import ForceSensorConfig
+from controllers.null_space_velocity_controller import VelocityControllerConfig
+from controllers.osf_torque_controller import OsfGains
+from controllers.references import PostureConfig, TaskConfig
 from models import NUM_JOINTS, SCENES
 
 
@@ -58,8 +63,22 @@ DEFAULT_Q0 = [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 
 
 
 @dataclass(kw_only=True)
+class MetricsConfig:
+    """Evaluation windows of metrics.json."""
+
+    # Metrics ignore the first settle_s seconds (after first contact, for force metrics), s, >= 0.
+    settle_s: float = 1.0
+    # Force metrics also ignore this long after each setpoint switch, s, >= 0.
+    switch_settle_s: float = 0.5
+
+
+@dataclass(kw_only=True)
 class Scenario:
-    """One simulated run: plant, scene, initial state and the station's settings."""
+    """One simulated run: plant, scene, initial state, the station's settings, the
+    controllers' gains and rates, and the task."""
+
+    # Name of the run (the scenario it came from), used for the diagram and output folder.
+    name: str = ""
 
     # MultibodyPlant settings; time_step in (0, 1e-3] s, a discrete approximation that
     # honours PD actuators (lagged, sap or similar).
@@ -74,6 +93,21 @@ class Scenario:
     controller_model: ControllerModelConfig = field(default_factory=ControllerModelConfig)
     # Simulated time, s, > 0.
     duration_s: float = 2.0
+    # True: replace q0's arm joints by IK so the tool starts at task.p0_W / task.rpy0_W
+    # (base fixed at q0[:3]); False: use q0 as given.
+    solve_q0: bool = False
+    # True: posture.q_d is set to the (solved) q0, so the posture holds the start.
+    posture_from_q0: bool = True
+    # True: the base takes the OSF velocity command; False: it is held still (the paper's
+    # stand-alone arm).
+    move_base: bool = True
+    gains: OsfGains = field(default_factory=OsfGains)
+    velocity: VelocityControllerConfig = field(default_factory=VelocityControllerConfig)
+    base_servo: BaseServoConfig = field(default_factory=BaseServoConfig)
+    force_sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    posture: PostureConfig = field(default_factory=PostureConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
 
 ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
@@ -115,6 +149,22 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         )
     _check_positive("controller_model.base_mass_scale", scenario.controller_model.base_mass_scale)
     _check_positive("duration_s", scenario.duration_s)
+    for name in ("settle_s", "switch_settle_s"):
+        value = getattr(scenario.metrics, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"metrics.{name} must be >= 0, got {value!r}")
+    try:
+        scenario.gains.validate("gains")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    for prefix in ("velocity", "base_servo", "force_sensor", "task", "posture"):
+        try:
+            getattr(scenario, prefix).validate()
+        except ValueError as e:
+            message = str(e)
+            raise ScenarioError(
+                message if message.startswith(prefix + ".") else f"{prefix}.{message}"
+            ) from None
     return scenario
 
 

@@ -5,8 +5,6 @@
 files, no scene, and a base inertia chosen by configuration so model mismatch is a setting.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.geometry import (
     Meshcat,
@@ -19,7 +17,6 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import (
-    Frame,
     PdControllerGains,
     RigidBody,
     RotationalInertia,
@@ -28,6 +25,7 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 import models
+from controllers.controller_plant import ControllerPlant
 from diagrams.scenario import Scenario, validate_scenario
 
 BASE_BODY = "chassis"
@@ -104,27 +102,6 @@ def station_plant(station: Diagram) -> MultibodyPlant:
     return station.GetSubsystemByName("plant")
 
 
-@dataclass
-class ControllerPlant:
-    """The controller's model: a plant, a context holding its chosen base inertia, and the
-    frames the controllers use. The context is a template: each controller clones it."""
-
-    plant: MultibodyPlant
-    context: Context
-    tool_tip: Frame
-    robot: models.MobilePuma
-
-    @property
-    def effort_limits(self) -> np.ndarray:
-        """Arm effort limits (6, N m) from the model."""
-        return np.array(
-            [
-                self.plant.get_joint_actuator(i).effort_limit()
-                for i in self.plant.GetJointActuatorIndices(self.robot.arm)
-            ]
-        )
-
-
 def diagonal_base_inertia(M_BBo_B: SpatialInertia) -> SpatialInertia:
     """The base inertia the paper's controller assumes: COM moved onto the yaw axis (same
     height), principal axes aligned, the yaw inertia about the axis kept. The chassis then
@@ -168,7 +145,7 @@ def make_controller_plant(scenario: Scenario) -> ControllerPlant:
         plant=plant,
         context=context,
         tool_tip=plant.GetFrameByName("tool_tip", robot.tool),
-        robot=robot,
+        arm=robot.arm,
     )
 
 

@@ -1,0 +1,152 @@
+"""The base's velocity servo: a 200 Hz zero-order hold with speed and acceleration caps that
+turns a base velocity command into the desired state of the plant's PD-controlled base
+actuators (``PdControllerGains`` with p = 0 make them velocity loops)."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+FloatArray = NDArray[np.float64]
+
+BASE_DOF = 3
+"""Base joints [x m, y m, theta rad]: world X, world Y and yaw about world Z."""
+
+_CAP_RTOL = 1e-12
+"""A value within this relative margin of a cap is at the cap, not over it (rounding)."""
+
+
+@dataclass(kw_only=True)
+class BaseServoConfig:
+    """Settings of :class:`BaseVelocityServo` (caps from SPEC section 1)."""
+
+    # Update period of the servo, s, > 0 (200 Hz in the paper).
+    period_s: float = 0.005
+    # Cap on the translational speed |(xdot, ydot)|, m/s, > 0.
+    max_speed_mps: float = 1.5
+    # Cap on the translational acceleration |d(xdot, ydot)/dt|, m/s^2, > 0.
+    max_accel_mps2: float = 1.5
+    # Cap on the yaw rate |thetadot|, rad/s, > 0. An assumption: neither the paper nor the
+    # XR4000's public data give one.
+    max_yaw_rate_radps: float = 1.0
+    # Cap on the yaw acceleration |d(thetadot)/dt|, rad/s^2, > 0.
+    max_yaw_accel_radps2: float = 5.0
+
+    def validate(self) -> "BaseServoConfig":
+        """Raises ValueError naming the first field that is not a finite number > 0."""
+        for name in (
+            "period_s",
+            "max_speed_mps",
+            "max_accel_mps2",
+            "max_yaw_rate_radps",
+            "max_yaw_accel_radps2",
+        ):
+            value = getattr(self, name)
+            ok = isinstance(value, int | float | np.floating | np.integer) and not isinstance(
+                value, bool
+            )
+            if not (ok and math.isfinite(value) and value > 0):
+                raise ValueError(f"base_servo.{name} must be a finite number > 0, got {value!r}")
+        return self
+
+
+def cap_norm(vector: FloatArray, limit: float) -> tuple[FloatArray, bool]:
+    """Scales ``vector`` down to Euclidean norm ``limit`` if longer; returns (vector, capped)."""
+    norm = float(np.linalg.norm(vector))
+    if norm > limit * (1.0 + _CAP_RTOL):
+        return vector * (limit / norm), True
+    return vector, False
+
+
+def cap_abs(value: float, limit: float) -> tuple[float, bool]:
+    """Clamps a scalar to [-limit, limit]; returns (value, capped)."""
+    if abs(value) > limit * (1.0 + _CAP_RTOL):
+        return math.copysign(limit, value), True
+    return value, False
+
+
+def servo_step(
+    q_ref: FloatArray, v_ref: FloatArray, command: FloatArray, config: BaseServoConfig
+) -> tuple[FloatArray, FloatArray, bool]:
+    """One servo tick: returns (q_ref_next, v_ref_next, saturated).
+
+    A command with any non-finite entry is replaced by zero (the base brakes at the
+    acceleration caps) and counts as saturated. The command is capped in speed (translation
+    as a 2-vector norm, yaw as a scalar), then the step from ``v_ref`` towards it is capped
+    at the acceleration limits times the period; both caps keep a capped translation's
+    direction. ``q_ref`` advances by the velocity held over the period that just ended, so
+    it is the exact integral of the emitted velocity reference.
+    """
+    h = config.period_s
+    command = np.asarray(command, dtype=np.float64)
+    finite = bool(np.all(np.isfinite(command)))
+    if not finite:
+        command = np.zeros(BASE_DOF)
+    target_xy, speed_capped = cap_norm(command[:2], config.max_speed_mps)
+    target_yaw, yaw_rate_capped = cap_abs(float(command[2]), config.max_yaw_rate_radps)
+    step_xy, accel_capped = cap_norm(target_xy - v_ref[:2], config.max_accel_mps2 * h)
+    step_yaw, yaw_accel_capped = cap_abs(target_yaw - v_ref[2], config.max_yaw_accel_radps2 * h)
+    v_next = np.array([v_ref[0] + step_xy[0], v_ref[1] + step_xy[1], v_ref[2] + step_yaw])
+    q_next = q_ref + h * v_ref
+    saturated = not finite or speed_capped or yaw_rate_capped or accel_capped or yaw_accel_capped
+    return q_next, v_next, saturated
+
+
+class BaseVelocityServo(LeafSystem):
+    """Zero-order hold with caps between a base velocity command and the base PD actuators.
+
+    .. pydrake_system::
+
+        name: BaseVelocityServo
+        input_ports:
+        - velocity_command
+        output_ports:
+        - desired_state
+        - saturated
+
+    ``velocity_command`` (3): [xdot m/s, ydot m/s, thetadot rad/s] of the base joints, that
+    is world X and Y velocity and yaw rate. Every ``period_s`` (offset 0) the servo applies
+    :func:`servo_step` and holds the result until the next tick:
+
+    - ``desired_state`` (6): [q_ref (3); v_ref (3)] for
+      ``plant.get_desired_state_input_port(base)``. With p = 0 gains only v_ref acts; q_ref
+      integrates v_ref (from 0 or :meth:`set_initial_base_position`) for users with p > 0.
+    - ``saturated`` (1): 1.0 when the last tick capped the command (speed, yaw rate,
+      acceleration, or a non-finite command), else 0.0.
+
+    Both outputs are discrete state (no direct feedthrough) and start at zero.
+    """
+
+    def __init__(self, config: BaseServoConfig) -> None:
+        super().__init__()
+        self._config = config.validate()
+        self._command_port = self.DeclareVectorInputPort(name="velocity_command", size=BASE_DOF)
+        self._desired_state = self.DeclareDiscreteState(2 * BASE_DOF)
+        self._saturated_state = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=config.period_s, offset_sec=0.0, update=self._update
+        )
+        self._desired_state_port = self.DeclareStateOutputPort(
+            name="desired_state", state_index=self._desired_state
+        )
+        self._saturated_port = self.DeclareStateOutputPort(
+            name="saturated", state_index=self._saturated_state
+        )
+
+    def set_initial_base_position(self, context: Context, q: ArrayLike) -> None:
+        """Sets q_ref (3: x m, y m, theta rad) in this servo's ``context``, keeping v_ref."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (BASE_DOF,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be {BASE_DOF} finite numbers, got {q!r}")
+        state = context.get_mutable_discrete_state(self._desired_state)
+        state.SetFromVector(np.concatenate((q, state.get_value()[BASE_DOF:])))
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = context.get_discrete_state(self._desired_state).get_value()
+        q_next, v_next, saturated = servo_step(
+            x[:BASE_DOF], x[BASE_DOF:], self._command_port.Eval(context), self._config
+        )
+        discrete_state.set_value(self._desired_state, np.concatenate((q_next, v_next)))
+        discrete_state.set_value(self._saturated_state, [1.0 if saturated else 0.0])

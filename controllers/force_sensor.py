@@ -1,0 +1,287 @@
+"""A JR3-like wrist force/torque sensor read from the plant's weld-joint reaction.
+
+Sign and frame conventions (SPEC section 2):
+
+- Wrenches are 6-vectors ``[torque(3); force(3)]``, the layout of Drake's
+  ``SpatialForce.get_coeffs()``.
+- S is the sensor frame: the child frame of the ``ft_sensor`` weld, which is the tool body's
+  frame. So is its origin.
+- The plant reports, for the weld, ``F_L6_Tool``: the spatial force the parent (link6)
+  applies on the child (the tool) at So, expressed in S.
+- The raw reading is what the strain gauges of a real sensor feel: the load the tool puts
+  on the wrist, ``-F_L6_Tool``. It contains the tool's weight and its inertia forces.
+- The outputs are the *contact* wrench: the wrench the tool applies to the environment,
+  with the tool's weight removed. In static equilibrium
+  ``F_L6_Tool + F_Env_Tool + W_Tool = 0``, so
+  ``F_Tool_Env = W_Tool - reading``, with ``W_Tool`` the gravity wrench on the tool about So
+  for the current orientation of S. Tool inertia forces are not removed (a real sensor
+  cannot tell them from contact either); they vanish when the tool is still.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+FloatArray = NDArray[np.float64]
+
+WRENCH_SIZE = 6
+"""Entries of a wrench: [torque N m (3); force N (3)]."""
+
+
+@dataclass(kw_only=True)
+class ForceSensorConfig:
+    """Settings of :class:`ForceSensor`."""
+
+    # Sample period of the sensor and its filter, s, > 0 (a JR3 samples at 1 kHz or more).
+    period_s: float = 1e-3
+    # Cutoff of the first-order low-pass filter, Hz, in (0, 0.5 / period_s) (below Nyquist).
+    cutoff_hz: float = 30.0
+    # Standard deviation of the white Gaussian noise added to each sample, 6 values
+    # [torque N m (3), force N (3)] in S, each >= 0; all zero turns the noise off.
+    noise_std: list[float] = field(default_factory=lambda: [0.0] * WRENCH_SIZE)
+    # Constant offset of the sensor, 6 values [torque N m (3), force N (3)] in S, finite,
+    # in the outputs' sign (tool on environment): a force bias of +1 N along S z makes
+    # wrench_sensor read 1 N more along S z.
+    bias: list[float] = field(default_factory=lambda: [0.0] * WRENCH_SIZE)
+    # Key of the noise generator, integer in [0, 2**64): the same seed gives the same noise.
+    seed: int = 0
+
+    def validate(self) -> "ForceSensorConfig":
+        """Raises ValueError naming the first field out of range; returns self."""
+        period = self.period_s
+        if not (_is_real(period) and math.isfinite(period) and period > 0):
+            raise ValueError(f"force_sensor.period_s must be a finite number > 0 s, got {period!r}")
+        nyquist = 0.5 / period
+        cutoff = self.cutoff_hz
+        if not (_is_real(cutoff) and 0 < cutoff < nyquist):
+            raise ValueError(
+                f"force_sensor.cutoff_hz must be in (0, {nyquist:g}) Hz, got {cutoff!r}"
+            )
+        noise = _six_finite("force_sensor.noise_std", self.noise_std)
+        if np.any(noise < 0):
+            raise ValueError(f"force_sensor.noise_std must be >= 0, got {list(self.noise_std)!r}")
+        _six_finite("force_sensor.bias", self.bias)
+        seed = self.seed
+        if not (isinstance(seed, int | np.integer) and not isinstance(seed, bool)) or not (
+            0 <= seed < 2**64
+        ):
+            raise ValueError(f"force_sensor.seed must be an integer in [0, 2**64), got {seed!r}")
+        return self
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool)
+
+
+def _six_finite(name: str, value: ArrayLike) -> FloatArray:
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be {WRENCH_SIZE} finite numbers, got {value!r}") from error
+    if array.shape != (WRENCH_SIZE,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be {WRENCH_SIZE} finite numbers, got {value!r}")
+    return array
+
+
+def low_pass_coefficient(cutoff_hz: float, period_s: float) -> float:
+    """The gain a of ``y += a (u - y)``: the exact discretization of a first-order low-pass
+    with time constant 1 / (2 pi cutoff_hz) sampled every period_s, a = 1 - exp(-2 pi fc h).
+    After n samples of a unit step, y = 1 - (1 - a)^n."""
+    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period_s)
+
+
+def gravity_wrench(mass: float, p_SoScm_S: FloatArray, g_S: FloatArray) -> FloatArray:
+    """The gravity wrench on a body of ``mass`` with COM at p_SoScm_S, about So, in S.
+
+    ``g_S`` is the gravity vector (m/s^2) expressed in S. Returns [torque; force]."""
+    f_S = mass * g_S
+    return np.concatenate((np.cross(p_SoScm_S, f_S), f_S))
+
+
+def shift_wrench(F_P: FloatArray, p_PQ: FloatArray) -> FloatArray:
+    """Moves the reference point of a wrench [torque; force] from P to Q (same frame):
+    torque_Q = torque_P - p_PQ x force, as ``SpatialForce.Shift``."""
+    return np.concatenate((F_P[:3] - np.cross(p_PQ, F_P[3:]), F_P[3:]))
+
+
+def rotate_wrench(R_AB: FloatArray, F_B: FloatArray) -> FloatArray:
+    """Re-expresses a wrench [torque; force] from frame B to frame A."""
+    return np.concatenate((R_AB @ F_B[:3], R_AB @ F_B[3:]))
+
+
+class ForceSensor(LeafSystem):
+    """A JR3-like six-axis force/torque sensor at the ``ft_sensor`` weld.
+
+    .. pydrake_system::
+
+        name: ForceSensor
+        input_ports:
+        - reaction_forces
+        - body_poses
+        output_ports:
+        - wrench_sensor
+        - wrench_tool_tip
+
+    ``reaction_forces`` is the plant's ``get_reaction_forces_output_port()`` (list of
+    SpatialForce by JointIndex) and ``body_poses`` its ``get_body_poses_output_port()``
+    (list of RigidTransform by BodyIndex), read for the sensor's orientation R_WS.
+
+    Every ``period_s`` (offset 0) the sensor samples the raw reading (the load the tool puts
+    on the wrist, ``-F_L6_Tool``; see the module docstring), filters it with a first-order
+    low-pass in S (gain :func:`low_pass_coefficient`), and stores
+
+    - ``wrench_sensor`` (6): the contact wrench the tool applies to the environment,
+      ``[torque N m; force N]`` about So, expressed in S, tool weight removed using the
+      tool mass and COM and the current R_WS, plus ``bias`` and, if any ``noise_std`` > 0,
+      Gaussian noise (both in this output's sign);
+    - ``wrench_tool_tip`` (6): the same wrench about the origin of ``tool_tip``, expressed in
+      world: ``R_WS [m_S - p_STip_S x f_S; f_S]``.
+
+    Outputs are discrete state (no direct feedthrough); they and the filter start at zero,
+    so the first samples show the tool weight decaying through the filter (time constant
+    1 / (2 pi cutoff_hz)) unless the filter is primed with :meth:`set_filter_to_tool_weight`
+    or :meth:`set_filter_state`. The noise of sample k depends only on ``seed``
+    and k (a tick counter in the state), so runs are reproducible.
+
+    The tool mass and COM are the weld child body's, read from the finalized plant at
+    construction: that body must be everything the sensor carries.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        config: ForceSensorConfig,
+        *,
+        joint_name: str = "ft_sensor",
+        tip_frame_name: str = "tool_tip",
+    ) -> None:
+        super().__init__()
+        config.validate()
+        if not plant.is_finalized():
+            raise ValueError("ForceSensor needs a finalized plant")
+        joint = plant.GetJointByName(joint_name)
+        frame_S = joint.frame_on_child()
+        tool = frame_S.body()
+        tip = plant.GetFrameByName(tip_frame_name)
+        if tip.body().index() != tool.index():
+            raise ValueError(
+                f"frame {tip_frame_name!r} must be on the sensor's child body {tool.name()!r}, "
+                f"is on {tip.body().name()!r}"
+            )
+        X_BS = frame_S.GetFixedPoseInBodyFrame()
+        X_SB = X_BS.inverse()
+
+        self._joint_index = int(joint.index())
+        self._tool_index = int(tool.index())
+        self._X_BS = X_BS
+        self._mass = tool.default_mass()
+        self._p_SoScm_S = X_SB.multiply(tool.default_com())
+        self._p_SoTip_S = X_SB.multiply(tip.GetFixedPoseInBodyFrame()).translation()
+        self._g_W = np.array(plant.gravity_field().gravity_vector())
+        self._alpha = low_pass_coefficient(config.cutoff_hz, config.period_s)
+        self._bias = np.array(config.bias, dtype=np.float64)
+        self._noise_std = np.array(config.noise_std, dtype=np.float64)
+        self._noisy = bool(np.any(self._noise_std > 0))
+        self._seed = int(config.seed)
+        self._period_s = float(config.period_s)
+
+        self._reaction_forces_port = self.DeclareAbstractInputPort(
+            name="reaction_forces", model_value=AbstractValue.Make([SpatialForce()])
+        )
+        self._body_poses_port = self.DeclareAbstractInputPort(
+            name="body_poses", model_value=AbstractValue.Make([RigidTransform()])
+        )
+        zeros = np.zeros(WRENCH_SIZE)
+        # Filtered raw reading (load of the tool on the wrist, about So, in S).
+        self._filter_state = self.DeclareDiscreteState(zeros)
+        self._sensor_state = self.DeclareDiscreteState(zeros)
+        self._tip_state = self.DeclareDiscreteState(zeros)
+        # Samples taken so far: the noise generator's counter.
+        self._tick_state = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=config.period_s, offset_sec=0.0, update=self._update
+        )
+        self._wrench_sensor_port = self.DeclareStateOutputPort(
+            name="wrench_sensor", state_index=self._sensor_state
+        )
+        self._wrench_tool_tip_port = self.DeclareStateOutputPort(
+            name="wrench_tool_tip", state_index=self._tip_state
+        )
+
+    @property
+    def low_pass_gain(self) -> float:
+        """The filter gain a = 1 - exp(-2 pi cutoff_hz period_s)."""
+        return self._alpha
+
+    @property
+    def tool_mass(self) -> float:
+        """Mass the sensor carries, kg."""
+        return self._mass
+
+    @property
+    def p_SoScm_S(self) -> FloatArray:
+        """Carried COM in S, m."""
+        return self._p_SoScm_S.copy()
+
+    @property
+    def p_SoTip_S(self) -> FloatArray:
+        """Origin of tool_tip in S, m."""
+        return self._p_SoTip_S.copy()
+
+    def set_filter_state(self, context: Context, reading_S: ArrayLike) -> None:
+        """Sets the filter to a raw reading (load of the tool on the wrist, [torque; force]
+        about So, in S), e.g. the static reading at the initial pose, so that the outputs
+        start without the filter's weight transient. The outputs change at the next sample.
+        """
+        value = _six_finite("reading_S", reading_S)
+        context.SetDiscreteState(self._filter_state, value)
+
+    def set_filter_to_tool_weight(self, context: Context) -> None:
+        """Sets the filter to the reading of a still tool touching nothing at the current
+        pose (from ``body_poses``), so a run that starts out of contact reads zero contact
+        from the first sample. Use this rather than :meth:`raw_reading` at t = 0: the
+        plant's reaction port is sampled and reads zero until its first step."""
+        W_S = self._weight_wrench_S(self._R_WS(context))
+        context.SetDiscreteState(self._filter_state, W_S)
+
+    def raw_reading(self, context: Context) -> FloatArray:
+        """The unfiltered raw reading ``-F_L6_Tool`` at the inputs (6, about So, in S)."""
+        reactions = self._reaction_forces_port.Eval(context)
+        return -np.asarray(reactions[self._joint_index].get_coeffs())
+
+    def _R_WS(self, context: Context) -> FloatArray:
+        X_WB = self._body_poses_port.Eval(context)[self._tool_index]
+        return X_WB.rotation().multiply(self._X_BS.rotation()).matrix()
+
+    def _weight_wrench_S(self, R_WS: FloatArray) -> FloatArray:
+        return gravity_wrench(self._mass, self._p_SoScm_S, R_WS.T @ self._g_W)
+
+    def _noise(self, tick: int) -> FloatArray:
+        # The tick goes in the counter's second word: the generator advances the first word
+        # as it draws, so consecutive samples never share a stream.
+        counter = np.array([0, tick, 0, 0], dtype=np.uint64)
+        rng = np.random.Generator(np.random.Philox(key=self._seed, counter=counter))
+        return self._noise_std * rng.standard_normal(WRENCH_SIZE)
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        tick = int(context.get_discrete_state(self._tick_state).GetAtIndex(0))
+        filtered = context.get_discrete_state(self._filter_state).get_value()
+        filtered = filtered + self._alpha * (self.raw_reading(context) - filtered)
+
+        R_WS = self._R_WS(context)
+        F_S = self._weight_wrench_S(R_WS) - filtered + self._bias
+        if self._noisy:
+            F_S = F_S + self._noise(tick)
+        F_Tip_W = rotate_wrench(R_WS, shift_wrench(F_S, self._p_SoTip_S))
+
+        discrete_state.set_value(self._filter_state, filtered)
+        discrete_state.set_value(self._sensor_state, F_S)
+        discrete_state.set_value(self._tip_state, F_Tip_W)
+        discrete_state.set_value(self._tick_state, [tick + 1.0])

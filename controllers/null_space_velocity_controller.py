@@ -1,0 +1,308 @@
+"""The 200 Hz velocity half of the OSF: ``dq = Jbar dx + N dq0`` over all nine joints.
+
+SPEC section 2, paper [3, eq. 4] in resolved-rate form. Only ``dq[0:3]`` is acted on (the
+base velocity servo); the arm's six entries are discarded because the 1 kHz torque loop
+commands the arm.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from controllers.controller_plant import ControllerPlant
+from controllers.layouts import (
+    NUM_BASE,
+    NUM_JOINTS,
+    OsfTick,
+    PostureReference,
+    TaskReference,
+)
+from controllers.osf import (
+    TASK_DIM,
+    orientation_error,
+    osf_terms,
+    selection_matrices,
+    velocity_command,
+)
+
+
+@dataclass(kw_only=True)
+class VelocityControllerConfig:
+    """Gains and rate of :class:`NullSpaceVelocityController`."""
+
+    # Update period, s, in (0, 1]; 0.005 is the paper's 200 Hz base loop.
+    period_s: float = 0.005
+    # Resolved-rate gain on the tool position error, 1/s, finite, >= 0 (0: feed-forward only).
+    kp_position: float = 10.0
+    # Resolved-rate gain on the tool orientation error, 1/s, finite, >= 0.
+    kp_orientation: float = 10.0
+    # Floor on the eigenvalues of J A^-1 J^T passed to osf_terms, finite, > 0; used only
+    # when Jbar and N are computed here (no osf_tick connected).
+    eig_floor: float = 1e-6
+
+    def validate(self) -> "VelocityControllerConfig":
+        """Raises ValueError naming the first field out of range; returns self."""
+        _check_finite_in("period_s", self.period_s, low=0.0, high=1.0, low_open=True)
+        _check_finite_in("kp_position", self.kp_position, low=0.0)
+        _check_finite_in("kp_orientation", self.kp_orientation, low=0.0)
+        _check_finite_in("eig_floor", self.eig_floor, low=0.0, low_open=True)
+        return self
+
+
+def _check_finite_in(
+    name: str,
+    value: float,
+    *,
+    low: float,
+    high: float = math.inf,
+    low_open: bool = False,
+) -> None:
+    ok = (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value > low if low_open else value >= low)
+        and value <= high
+    )
+    if not ok:
+        lower = f"({low}" if low_open else f"[{low}"
+        upper = f"{high}]" if math.isfinite(high) else "inf)"
+        raise ValueError(f"{name} must be a finite number in {lower}, {upper}, got {value!r}")
+
+
+def resolved_rate_command(
+    *,
+    p_WT: np.ndarray,
+    R_WT: np.ndarray,
+    Jbar: np.ndarray,
+    N: np.ndarray,
+    q: np.ndarray,
+    task: np.ndarray,
+    posture: np.ndarray,
+    kp_position: float,
+    kp_orientation: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The velocity law for one tick; returns ``(dq, e_R, e_p)``.
+
+    ``task`` and ``posture`` are a TaskReference and a PostureReference vector. With
+    ``e_R = orientation_error(R_WT, R_WD)`` and ``e_p = position_mask_W * (p_WT - p_WD)``
+    (both in world), ``dx = Omega [w_d - kp_orientation e_R; v_d - kp_position e_p]``: the
+    force-controlled axes get no velocity, the torque loop owns them. The null-space
+    velocity ``dq0 = (k > 0) v_d - k (q - q_d)`` descends the posture potential and adds
+    the posture trajectory's feed-forward.
+    """
+    s = _TASK
+    R_WD = task[s["R_WD"]].reshape(3, 3)
+    e_R = orientation_error(R_WT, R_WD)
+    e_p = task[s["position_mask_W"]] * (p_WT - task[s["p_WD"]])
+    V_WD = task[s["V_WD"]]
+    dx_full = np.empty(TASK_DIM)
+    dx_full[:3] = V_WD[:3] - kp_orientation * e_R
+    dx_full[3:] = V_WD[3:] - kp_position * e_p
+    R_WF = R_WT if task[s["task_frame_is_tool"]][0] > 0.5 else _IDENTITY_3
+    Omega, _ = selection_matrices(R_WF, task[s["motion_mask_F"]])
+    dx = Omega @ dx_full
+
+    p = _POSTURE
+    k = posture[p["k"]]
+    dq0 = (k > 0.0) * posture[p["v_d"]] - k * (q - posture[p["q_d"]])
+    return velocity_command(Jbar, dx, N, dq0), e_R, e_p
+
+
+DIAGNOSTICS = [
+    "position_error_m",  # |e_p|, m, masked world position error
+    "orientation_error_rad",  # |e_R|, rad
+    "nonfinite",  # 1 if this tick's inputs or result were not finite (command zeroed)
+    "osf_tick_used",  # 1 if J, Jbar, N came from osf_tick, 0 if computed here
+    "osf_tick_q_offset",  # max |q - q_tick| (m or rad), 0 when computed here
+    "eig_floored",  # 1 if computed here and J A^-1 J^T was floored (near singular)
+]
+"""Layout of the ``diagnostics`` output of :class:`NullSpaceVelocityController`."""
+
+_DIAG = {name: i for i, name in enumerate(DIAGNOSTICS)}
+_TASK = TaskReference.slices()
+_POSTURE = PostureReference.slices()
+_TICK = OsfTick.slices()
+_IDENTITY_3 = np.eye(3)
+_STATE_SIZE = 2 * NUM_JOINTS
+
+
+class NullSpaceVelocityController(LeafSystem):
+    """Resolved-rate OSF velocity command for all nine joints, held between ticks.
+
+    .. pydrake_system::
+
+        name: NullSpaceVelocityController
+        input_ports:
+        - state
+        - task_reference
+        - posture_reference
+        - osf_tick (optional)
+        output_ports:
+        - base_velocity
+        - joint_velocity
+        - diagnostics
+
+    - ``state`` (18): ``[q; v]`` of the robot, joint order ``[x, y, theta, q1..q6]``.
+    - ``task_reference`` (40): ``layouts.TaskReference``, tool_tip pose, twist and masks.
+    - ``posture_reference`` (27): ``layouts.PostureReference``, ``q_d``, ``v_d``, ``k``.
+    - ``osf_tick`` (216, optional): ``layouts.OsfTick`` from the torque controller's last
+      1 kHz tick. When it has a value, ``J``, ``Jbar``, ``N`` and the tool pose come from
+      it (the OSF terms are computed once per tick, not once per consumer); otherwise they
+      are computed here from the controller plant at the current ``q``. A tick whose
+      ``R_WT`` is all zero (the publisher has not ticked yet) counts as no value.
+    - ``base_velocity`` (3): ``dq[0:3]``, ``[xdot m/s, ydot m/s, thetadot rad/s]`` in world,
+      for the base velocity servo.
+    - ``joint_velocity`` (9): the full ``dq``, for logging (the arm part is not applied).
+    - ``diagnostics``: see :attr:`DIAGNOSTICS`.
+
+    Periodic discrete update every ``config.period_s`` (offset 0); all outputs are state,
+    so there is no direct feedthrough and they start at zero. If any input or the result
+    is not finite, the command is zero and ``nonfinite`` is 1 for that tick. No speed
+    cap here: the base servo caps speed and acceleration.
+    """
+
+    DIAGNOSTICS = DIAGNOSTICS
+    """Names of the ``diagnostics`` entries, in order."""
+
+    def __init__(
+        self,
+        controller_plant: ControllerPlant,
+        config: VelocityControllerConfig | None = None,
+    ) -> None:
+        super().__init__()
+        self._config = (config if config is not None else VelocityControllerConfig()).validate()
+        plant = controller_plant.plant
+        if plant.num_positions() != NUM_JOINTS or plant.num_velocities() != NUM_JOINTS:
+            raise ValueError(
+                f"controller_plant must have {NUM_JOINTS} positions and velocities, got "
+                f"{plant.num_positions()} and {plant.num_velocities()}"
+            )
+        self._plant = plant
+        self._tool_tip = controller_plant.tool_tip
+        self._world = plant.world_frame()
+        self._p_TTo = np.zeros(3)
+        # Scratch: the one object on self that changes during a simulation. It holds the
+        # controller's base inertia and is overwritten with q at each tick, so nothing
+        # read from it outlives the tick.
+        self._scratch = controller_plant.context.Clone()
+
+        self._state_port = self.DeclareVectorInputPort(name="state", size=_STATE_SIZE)
+        self._task_port = self.DeclareVectorInputPort(
+            name="task_reference", size=TaskReference.size()
+        )
+        self._posture_port = self.DeclareVectorInputPort(
+            name="posture_reference", size=PostureReference.size()
+        )
+        self._osf_tick_port = self.DeclareVectorInputPort(name="osf_tick", size=OsfTick.size())
+
+        self._dq_index = self.DeclareDiscreteState(NUM_JOINTS)
+        self._diagnostics_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._config.period_s, offset_sec=0.0, update=self._update
+        )
+        self._base_velocity_port = self.DeclareVectorOutputPort(
+            name="base_velocity",
+            size=NUM_BASE,
+            calc=self._calc_base_velocity,
+            prerequisites_of_calc={self.discrete_state_ticket(self._dq_index)},
+        )
+        self._joint_velocity_port = self.DeclareStateOutputPort(
+            name="joint_velocity", state_index=self._dq_index
+        )
+        self._diagnostics_port = self.DeclareStateOutputPort(
+            name="diagnostics", state_index=self._diagnostics_index
+        )
+
+    @property
+    def config(self) -> VelocityControllerConfig:
+        """The configuration this controller was built with."""
+        return self._config
+
+    def _osf_quantities(
+        self, context: Context, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, bool] | None:
+        """``(p_WT, R_WT, Jbar, N, used_tick, q_offset, floored)``, or None if not finite."""
+        tick = self._osf_tick_port.Eval(context) if self._osf_tick_port.HasValue(context) else None
+        # An all-zero R_WT is no rotation: it is the publisher's initial state before its
+        # first tick (at t = 0 both controllers update together and this one reads it).
+        if tick is not None and not np.isfinite(tick).all():
+            return None
+        if tick is not None and np.any(tick[_TICK["R_WT"]]):
+            p_WT = tick[_TICK["p_WT"]]
+            R_WT = tick[_TICK["R_WT"]].reshape(3, 3)
+            Jbar = tick[_TICK["Jbar"]].reshape(NUM_JOINTS, TASK_DIM)
+            N = tick[_TICK["N"]].reshape(NUM_JOINTS, NUM_JOINTS)
+            q_offset = float(np.abs(q - tick[_TICK["q"]]).max())
+            return p_WT, R_WT, Jbar, N, 1.0, q_offset, False
+        plant, scratch = self._plant, self._scratch
+        plant.SetPositions(scratch, q)
+        M = plant.CalcMassMatrix(scratch)
+        J = plant.CalcJacobianSpatialVelocity(
+            scratch,
+            JacobianWrtVariable.kV,
+            self._tool_tip,
+            self._p_TTo,
+            self._world,
+            self._world,
+        )
+        X_WT = plant.CalcRelativeTransform(scratch, self._world, self._tool_tip)
+        terms = osf_terms(M, J, eig_floor=self._config.eig_floor)
+        return (
+            X_WT.translation(),
+            X_WT.rotation().matrix(),
+            terms.Jbar,
+            terms.N,
+            0.0,
+            0.0,
+            terms.floored,
+        )
+
+    def _calc_command(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+        """``(dq, diagnostics)`` for the current inputs; zeros and the flag if not finite."""
+        diagnostics = np.zeros(len(DIAGNOSTICS))
+        state = self._state_port.Eval(context)
+        task = self._task_port.Eval(context)
+        posture = self._posture_port.Eval(context)
+        finite = np.isfinite(state).all() and np.isfinite(task).all()
+        if not (finite and np.isfinite(posture).all()):
+            diagnostics[_DIAG["nonfinite"]] = 1.0
+            return np.zeros(NUM_JOINTS), diagnostics
+        q = state[:NUM_JOINTS]
+        quantities = self._osf_quantities(context, q)
+        if quantities is None:
+            diagnostics[_DIAG["nonfinite"]] = 1.0
+            return np.zeros(NUM_JOINTS), diagnostics
+        p_WT, R_WT, Jbar, N, used_tick, q_offset, floored = quantities
+        dq, e_R, e_p = resolved_rate_command(
+            p_WT=p_WT,
+            R_WT=R_WT,
+            Jbar=Jbar,
+            N=N,
+            q=q,
+            task=task,
+            posture=posture,
+            kp_position=self._config.kp_position,
+            kp_orientation=self._config.kp_orientation,
+        )
+        diagnostics[_DIAG["position_error_m"]] = np.linalg.norm(e_p)
+        diagnostics[_DIAG["orientation_error_rad"]] = np.linalg.norm(e_R)
+        diagnostics[_DIAG["osf_tick_used"]] = used_tick
+        diagnostics[_DIAG["osf_tick_q_offset"]] = q_offset
+        diagnostics[_DIAG["eig_floored"]] = 1.0 if floored else 0.0
+        if not np.isfinite(dq).all():
+            diagnostics[_DIAG["nonfinite"]] = 1.0
+            return np.zeros(NUM_JOINTS), diagnostics
+        return dq, diagnostics
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        dq, diagnostics = self._calc_command(context)
+        discrete_state.get_mutable_vector(self._dq_index).set_value(dq)
+        discrete_state.get_mutable_vector(self._diagnostics_index).set_value(diagnostics)
+
+    def _calc_base_velocity(self, context: Context, output: BasicVector) -> None:
+        dq = context.get_discrete_state(self._dq_index).get_value()
+        output.SetFromVector(dq[:NUM_BASE])

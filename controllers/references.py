@@ -1,0 +1,434 @@
+"""Task and posture reference sources: functions of time, with exact derivatives.
+
+Both systems have no state and compute their output from the context's time only, so a
+reference is evaluated when (and only when) a consumer's tick asks for it. Every motion
+starts smoothly: amplitudes (task) and phase speed (posture ellipse) ramp in with the C2
+quintic smoothstep ``s(x) = 10 x^3 - 15 x^4 + 6 x^5``, so position, velocity and
+acceleration are continuous and the feed-forward has no step.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RollPitchYaw
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from controllers.layouts import (
+    NUM_JOINTS,
+    PostureReference,
+    TaskReference,
+    TaskReferenceValue,
+)
+
+# Index of the first arm joint (PUMA joint 1, the paper's "joint 4") in q.
+_FIRST_ARM_JOINT = 3
+_WRENCH_AXES = 6
+
+
+def smoothstep(x: float) -> tuple[float, float, float]:
+    """``(s, ds/dx, d2s/dx2)`` of the quintic smoothstep, clamped to 0 below 0, 1 above 1."""
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0
+    if x >= 1.0:
+        return 1.0, 0.0, 0.0
+    x2 = x * x
+    return (
+        x2 * x * (10.0 + x * (-15.0 + 6.0 * x)),
+        30.0 * x2 * (1.0 - x) ** 2,
+        60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+    )
+
+
+def _ramp(tau: float, ramp_s: float) -> tuple[float, float, float]:
+    """The smoothstep over ``ramp_s`` seconds and its time derivatives; a step if 0."""
+    if ramp_s == 0.0:
+        return (1.0, 0.0, 0.0) if tau >= 0.0 else (0.0, 0.0, 0.0)
+    s, ds, dds = smoothstep(tau / ramp_s)
+    return s, ds / ramp_s, dds / (ramp_s * ramp_s)
+
+
+# ---------------------------------------------------------------------------------------
+# Validation helpers: each raises ValueError naming the field and its valid range.
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_number(
+    name: str, value: float, *, low: float = -math.inf, low_open: bool = False
+) -> None:
+    ok = _is_number(value) and math.isfinite(value)
+    ok = ok and (value > low if low_open else value >= low)
+    if not ok:
+        if low == -math.inf:
+            valid = "a finite number"
+        else:
+            valid = f"a finite number {'>' if low_open else '>='} {low}"
+        raise ValueError(f"{name} must be {valid}, got {value!r}")
+
+
+def _check_vector(name: str, value: list[float], size: int, *, low: float = -math.inf) -> None:
+    if len(value) != size or not all(_is_number(v) and math.isfinite(v) for v in value):
+        raise ValueError(f"{name} must be {size} finite numbers, got {value!r}")
+    if not all(v >= low for v in value):
+        raise ValueError(f"{name} entries must be >= {low}, got {value!r}")
+
+
+def _check_mask(name: str, value: list[float], size: int) -> None:
+    if len(value) != size or not all(_is_number(v) and v in (0, 1) for v in value):
+        raise ValueError(f"{name} must be {size} entries each 0 or 1, got {value!r}")
+
+
+# ---------------------------------------------------------------------------------------
+# Task reference.
+
+
+@dataclass(kw_only=True)
+class TaskConfig:
+    """The operational-space task: a nominal tool pose, sinusoidal motion about it, and a
+    square-wave force setpoint on one task-frame axis.
+
+    Desired position ``p_WD(t) = p0_W + s(t) (a1 sin(2 pi tau / T1 + phi1) + a2 sin(2 pi
+    tau / T2 + phi2))`` with ``tau = t - start_s`` and ``s`` the ramp; desired orientation
+    ``R_WD(t) = R0 Rz(s(t) yaw_amplitude_rad sin(2 pi tau / yaw_period_s))`` (about the
+    nominal tool Z axis). Before ``start_s`` the pose is the nominal one, at rest.
+    """
+
+    # Nominal (start) tool_tip position in world, m, 3 finite values.
+    p0_W: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.9])
+    # Nominal tool_tip orientation in world, rad, Drake RollPitchYaw [roll, pitch, yaw];
+    # the default points tool +Z (out of the pad) along world -Z.
+    rpy0_W: list[float] = field(default_factory=lambda: [math.pi, 0.0, 0.0])
+    # 1 motion-controlled / 0 force-controlled for [rx, ry, rz, x, y, z] of the task frame.
+    motion_mask_F: list[float] = field(default_factory=lambda: [1.0] * 6)
+    # False: the task frame F is the world frame; True: F is the tool frame.
+    task_frame_is_tool: bool = False
+    # 1 where a world component of the desired position is tracked, 0 where ignored.
+    position_mask_W: list[float] = field(default_factory=lambda: [1.0] * 3)
+    # Amplitude of the first sinusoid along world X, Y, Z, m, 3 finite values.
+    sine_amplitude_W: list[float] = field(default_factory=lambda: [0.0] * 3)
+    # Period of the first sinusoid, s, > 0.
+    sine_period_s: float = 4.0
+    # Phase of the first sinusoid at start_s, rad, finite.
+    sine_phase_rad: float = 0.0
+    # Amplitude of the second sinusoid (e.g. a Lissajous sweep in Y), m, 3 finite values.
+    sine2_amplitude_W: list[float] = field(default_factory=lambda: [0.0] * 3)
+    # Period of the second sinusoid, s, > 0.
+    sine2_period_s: float = 4.0
+    # Phase of the second sinusoid at start_s, rad, finite.
+    sine2_phase_rad: float = 0.0
+    # Amplitude of a sinusoidal rotation about the nominal tool Z axis, rad, finite.
+    yaw_amplitude_rad: float = 0.0
+    # Period of that rotation, s, > 0.
+    yaw_period_s: float = 4.0
+    # Axis of the force setpoint: index 0..5 into [mx, my, mz, fx, fy, fz] of F.
+    wrench_axis_F: int = 5
+    # Setpoint on that axis in the first half-cycle, N (N m for a moment axis), finite.
+    force_high_N: float = 0.0
+    # Setpoint in the second half-cycle, N or N m, finite; equal to force_high_N: constant;
+    # both 0: no force. A non-zero setpoint needs motion_mask_F[wrench_axis_F] = 0.
+    force_low_N: float = 0.0
+    # Time between switches of the square wave, s, > 0 (the paper: 2).
+    force_switch_period_s: float = 2.0
+    # Time the motion and the square wave start, s, >= 0; the high setpoint holds before.
+    start_s: float = 0.0
+    # Duration of the smooth start of the motion amplitudes, s, >= 0 (0: a step).
+    ramp_s: float = 1.0
+
+    def validate(self) -> "TaskConfig":
+        """Raises ValueError naming the first field out of range; returns self."""
+        _check_vector("p0_W", self.p0_W, 3)
+        _check_vector("rpy0_W", self.rpy0_W, 3)
+        _check_mask("motion_mask_F", self.motion_mask_F, 6)
+        if not isinstance(self.task_frame_is_tool, bool):
+            raise ValueError(
+                f"task_frame_is_tool must be true or false, got {self.task_frame_is_tool!r}"
+            )
+        _check_mask("position_mask_W", self.position_mask_W, 3)
+        _check_vector("sine_amplitude_W", self.sine_amplitude_W, 3)
+        _check_number("sine_period_s", self.sine_period_s, low=0.0, low_open=True)
+        _check_number("sine_phase_rad", self.sine_phase_rad)
+        _check_vector("sine2_amplitude_W", self.sine2_amplitude_W, 3)
+        _check_number("sine2_period_s", self.sine2_period_s, low=0.0, low_open=True)
+        _check_number("sine2_phase_rad", self.sine2_phase_rad)
+        _check_number("yaw_amplitude_rad", self.yaw_amplitude_rad)
+        _check_number("yaw_period_s", self.yaw_period_s, low=0.0, low_open=True)
+        axis = self.wrench_axis_F
+        if not (isinstance(axis, int) and not isinstance(axis, bool) and 0 <= axis < 6):
+            raise ValueError(f"wrench_axis_F must be an integer in [0, 5], got {axis!r}")
+        _check_number("force_high_N", self.force_high_N)
+        _check_number("force_low_N", self.force_low_N)
+        _check_number("force_switch_period_s", self.force_switch_period_s, low=0.0, low_open=True)
+        _check_number("start_s", self.start_s, low=0.0)
+        _check_number("ramp_s", self.ramp_s, low=0.0)
+        if (self.force_high_N != 0.0 or self.force_low_N != 0.0) and self.motion_mask_F[axis] != 0:
+            raise ValueError(
+                f"motion_mask_F[{axis}] must be 0 (force-controlled) when wrench_axis_F = "
+                f"{axis} has a non-zero setpoint, got {self.motion_mask_F!r}"
+            )
+        return self
+
+
+class TaskReferenceSource(LeafSystem):
+    """The task reference of a :class:`TaskConfig` as a function of time.
+
+    .. pydrake_system::
+
+        name: TaskReferenceSource
+        output_ports:
+        - task_reference
+
+    ``task_reference`` (40) is a ``layouts.TaskReference``: desired tool_tip pose in world
+    (m, row-major rotation), spatial velocity ``[w; v]`` (rad/s, m/s) and acceleration in
+    world, exact derivatives of the pose; masks and task frame from the config; desired
+    wrench in the task frame (N m, N). No state: the output depends on time only.
+    """
+
+    def __init__(self, config: TaskConfig) -> None:
+        super().__init__()
+        self._config = config.validate()
+        c = config
+        self._p0_W = np.array(c.p0_W, dtype=float)
+        self._R0 = RollPitchYaw(np.array(c.rpy0_W, dtype=float)).ToRotationMatrix().matrix()
+        self._z0_W = self._R0[:, 2].copy()
+        self._sines = [
+            (
+                np.array(c.sine_amplitude_W, float),
+                2.0 * math.pi / c.sine_period_s,
+                c.sine_phase_rad,
+            ),
+            (
+                np.array(c.sine2_amplitude_W, float),
+                2.0 * math.pi / c.sine2_period_s,
+                c.sine2_phase_rad,
+            ),
+        ]
+        self._yaw_omega = 2.0 * math.pi / c.yaw_period_s
+        # Shared by every value() result, so read-only.
+        self._position_mask_W = np.array(c.position_mask_W, dtype=float)
+        self._motion_mask_F = np.array(c.motion_mask_F, dtype=float)
+        self._position_mask_W.flags.writeable = False
+        self._motion_mask_F.flags.writeable = False
+        self._task_reference_port = self.DeclareVectorOutputPort(
+            name="task_reference",
+            size=TaskReference.size(),
+            calc=self._calc_task_reference,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    @property
+    def config(self) -> TaskConfig:
+        """The configuration this source was built with."""
+        return self._config
+
+    def value(self, t: float) -> TaskReferenceValue:
+        """The reference at time ``t``, s."""
+        c = self._config
+        tau = t - c.start_s
+        s, ds, dds = _ramp(tau, c.ramp_s)
+        p_WD = self._p0_W.copy()
+        v_WD = np.zeros(3)
+        a_WD = np.zeros(3)
+        if tau > 0.0:
+            for amplitude, omega, phase in self._sines:
+                angle = omega * tau + phase
+                f = amplitude * math.sin(angle)
+                df = amplitude * (omega * math.cos(angle))
+                ddf = -(omega * omega) * f
+                # Product rule on s(t) f(t): the ramp's own derivatives enter too.
+                p_WD += s * f
+                v_WD += ds * f + s * df
+                a_WD += dds * f + 2.0 * ds * df + s * ddf
+        psi = dpsi = ddpsi = 0.0
+        if tau > 0.0 and c.yaw_amplitude_rad != 0.0:
+            angle = self._yaw_omega * tau
+            g = c.yaw_amplitude_rad * math.sin(angle)
+            dg = c.yaw_amplitude_rad * self._yaw_omega * math.cos(angle)
+            ddg = -(self._yaw_omega**2) * g
+            psi, dpsi, ddpsi = s * g, ds * g + s * dg, dds * g + 2.0 * ds * dg + s * ddg
+        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+        Rz = np.array([[cos_psi, -sin_psi, 0.0], [sin_psi, cos_psi, 0.0], [0.0, 0.0, 1.0]])
+        # The rotation axis (nominal tool Z) is fixed in world, so w = z0 dpsi exactly.
+        V_WD = np.concatenate([self._z0_W * dpsi, v_WD])
+        A_WD = np.concatenate([self._z0_W * ddpsi, a_WD])
+
+        wrench_d_F = np.zeros(_WRENCH_AXES)
+        high = tau < 0.0 or math.floor(tau / c.force_switch_period_s) % 2 == 0
+        wrench_d_F[c.wrench_axis_F] = c.force_high_N if high else c.force_low_N
+        return TaskReferenceValue(
+            p_WD=p_WD,
+            R_WD=self._R0 @ Rz,
+            V_WD=V_WD,
+            A_WD=A_WD,
+            position_mask_W=self._position_mask_W,
+            wrench_d_F=wrench_d_F,
+            motion_mask_F=self._motion_mask_F,
+            task_frame_is_tool=c.task_frame_is_tool,
+        )
+
+    def _calc_task_reference(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.value(context.get_time()).pack())
+
+
+# ---------------------------------------------------------------------------------------
+# Posture reference.
+
+POSTURE_MODES = ("none", "hold", "ellipse", "facing")
+
+
+@dataclass(kw_only=True)
+class PostureConfig:
+    """The null-space posture ``V = 1/2 sum k_i (q_i - q_d_i)^2`` and its trajectory.
+
+    Weights ``k`` by mode (joint order ``[x, y, theta, q1..q6]``):
+
+    - ``none``: all zero (no posture).
+    - ``hold``: ``[k_base, k_base, k_theta, k_arm x 6]`` about the fixed ``q_d``.
+    - ``ellipse``: as ``hold``, with ``q_d[0:2]`` moving along an ellipse that starts at
+      ``q_d[0:2]`` (SPEC section 4: 40 cm along X, 14 cm along Y).
+    - ``facing``: ``k_facing`` on ``q[3]`` (PUMA joint 1) and ``k_arm`` on ``q[4:9]``, the
+      base free: the base turns and drives to keep facing the tool. The paper's eq. 9,
+      ``V = k_d (q4 - 0)^2``, is ``k_facing = 2 k_d`` with ``q_d[3] = 0``.
+    """
+
+    # One of "none", "hold", "ellipse", "facing".
+    mode: str = "none"
+    # Posture target [x m, y m, theta rad, q1..q6 rad], 9 finite values; in ellipse mode
+    # q_d[0:2] is the ellipse's start point.
+    q_d: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
+    # Weight on base x and y (hold, ellipse), 1/s, finite, >= 0.
+    k_base: float = 2.0
+    # Weight on base theta (hold, ellipse), 1/s, finite, >= 0.
+    k_theta: float = 0.0
+    # Weight on q[3] (facing), 1/s, finite, >= 0.
+    k_facing: float = 1.0
+    # Weight on the arm joints not named above, 1/s, finite, >= 0.
+    k_arm: float = 0.0
+    # Full length of the ellipse's axis along world X, m, finite, >= 0.
+    ellipse_major_m: float = 0.40
+    # Full length of the ellipse's axis along world Y, m, finite, >= 0.
+    ellipse_minor_m: float = 0.14
+    # Time for one ellipse once up to speed, s, > 0.
+    ellipse_period_s: float = 30.0
+    # Time the ellipse starts, s, >= 0; q_d holds before.
+    ellipse_start_s: float = 0.0
+    # Duration of the phase speed's smooth ramp from 0 to 2 pi / ellipse_period_s, s, >= 0.
+    ramp_s: float = 2.0
+    # Parametric angle of the start point on the ellipse, rad, finite: 0 is the +X end of
+    # the major axis, pi/2 (default) the +Y end of the minor axis. The phase increases, so
+    # from pi/2 the base first moves along -X.
+    ellipse_start_angle_rad: float = math.pi / 2
+
+    def validate(self) -> "PostureConfig":
+        """Raises ValueError naming the first field out of range; returns self."""
+        if self.mode not in POSTURE_MODES:
+            raise ValueError(f"mode must be one of {', '.join(POSTURE_MODES)}, got {self.mode!r}")
+        _check_vector("q_d", self.q_d, NUM_JOINTS)
+        for name in ("k_base", "k_theta", "k_facing", "k_arm"):
+            _check_number(name, getattr(self, name), low=0.0)
+        _check_number("ellipse_major_m", self.ellipse_major_m, low=0.0)
+        _check_number("ellipse_minor_m", self.ellipse_minor_m, low=0.0)
+        _check_number("ellipse_period_s", self.ellipse_period_s, low=0.0, low_open=True)
+        _check_number("ellipse_start_s", self.ellipse_start_s, low=0.0)
+        _check_number("ramp_s", self.ramp_s, low=0.0)
+        _check_number("ellipse_start_angle_rad", self.ellipse_start_angle_rad)
+        return self
+
+
+def posture_weights(config: PostureConfig) -> np.ndarray:
+    """The weights ``k`` (9, 1/s) of ``config.mode``; see :class:`PostureConfig`."""
+    k = np.zeros(NUM_JOINTS)
+    if config.mode in ("hold", "ellipse"):
+        k[0:2] = config.k_base
+        k[2] = config.k_theta
+        k[_FIRST_ARM_JOINT:] = config.k_arm
+    elif config.mode == "facing":
+        k[_FIRST_ARM_JOINT] = config.k_facing
+        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+    return k
+
+
+def ellipse_phase(config: PostureConfig, t: float) -> tuple[float, float, float]:
+    """``(phi, dphi/dt, d2phi/dt2)`` of the ellipse: the phase speed ramps in, and the
+    phase is its exact integral (the smoothstep's integral is ``2.5 x^4 - 3 x^5 + x^6``)."""
+    tau = t - config.ellipse_start_s
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    omega = 2.0 * math.pi / config.ellipse_period_s
+    ramp = config.ramp_s
+    if tau >= ramp:
+        return omega * (tau - 0.5 * ramp), omega, 0.0
+    x = tau / ramp
+    x4 = x**4
+    integral = x4 * (2.5 + x * (-3.0 + x))
+    s, ds, _ = smoothstep(x)
+    return omega * ramp * integral, omega * s, omega * ds / ramp
+
+
+def ellipse_base_xy(config: PostureConfig, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position (m), velocity (m/s) and acceleration (m/s^2) of the base's ellipse target
+    at time ``t``, s, in world X, Y. The ellipse passes through ``q_d[0:2]`` at phase 0."""
+    a = 0.5 * config.ellipse_major_m
+    b = 0.5 * config.ellipse_minor_m
+    phi0 = config.ellipse_start_angle_rad
+    phi, dphi, ddphi = ellipse_phase(config, t)
+    angle = phi0 + phi
+    cos_a, sin_a = math.cos(angle), math.sin(angle)
+    # Centre placed so that the start angle lands on q_d[0:2].
+    x = config.q_d[0] + a * (cos_a - math.cos(phi0))
+    y = config.q_d[1] + b * (sin_a - math.sin(phi0))
+    vx, vy = -a * sin_a * dphi, b * cos_a * dphi
+    ax = -a * (cos_a * dphi * dphi + sin_a * ddphi)
+    ay = b * (-sin_a * dphi * dphi + cos_a * ddphi)
+    return np.array([x, y]), np.array([vx, vy]), np.array([ax, ay])
+
+
+class PostureReferenceSource(LeafSystem):
+    """The null-space posture of a :class:`PostureConfig` as a function of time.
+
+    .. pydrake_system::
+
+        name: PostureReferenceSource
+        output_ports:
+        - posture_reference
+
+    ``posture_reference`` (27) is a ``layouts.PostureReference``: ``q_d`` (9; m, rad),
+    its time derivative ``v_d`` (9; the ellipse's feed-forward, zero otherwise) and the
+    weights ``k`` (9, 1/s). No state: the output depends on time only.
+    """
+
+    def __init__(self, config: PostureConfig) -> None:
+        super().__init__()
+        self._config = config.validate()
+        self._q_d = np.array(config.q_d, dtype=float)
+        self._k = posture_weights(config)
+        self._slices = PostureReference.slices()
+        self._posture_reference_port = self.DeclareVectorOutputPort(
+            name="posture_reference",
+            size=PostureReference.size(),
+            calc=self._calc_posture_reference,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    @property
+    def config(self) -> PostureConfig:
+        """The configuration this source was built with."""
+        return self._config
+
+    def value(self, t: float) -> np.ndarray:
+        """The PostureReference vector at time ``t``, s."""
+        out = np.zeros(PostureReference.size())
+        q_d = out[self._slices["q_d"]]
+        v_d = out[self._slices["v_d"]]
+        q_d[:] = self._q_d
+        if self._config.mode == "ellipse":
+            p, v, _ = ellipse_base_xy(self._config, t)
+            q_d[0:2] = p
+            v_d[0:2] = v
+        out[self._slices["k"]] = self._k
+        return out
+
+    def _calc_posture_reference(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.value(context.get_time()))

@@ -1,0 +1,90 @@
+"""The paper-style figure of one run: errors against time, force against setpoint, and the
+base and tool paths seen from above."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never needs a display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controllers.layouts import TaskReference  # noqa: E402
+from controllers.osf_torque_controller import DIAGNOSTICS  # noqa: E402
+from diagrams.experiment import Experiment, tool_poses  # noqa: E402
+
+
+def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> None:
+    """Writes ``path`` (PNG): position error per world axis, force and setpoint (force tasks),
+    moments about tool X/Y (polishing), and the base and tool paths."""
+    scenario = experiment.scenario
+    t = logs["t"]
+    diag = logs["osf_diagnostics"]
+    ix = {name: i for i, name in enumerate(DIAGNOSTICS)}
+    task = scenario.task
+    has_force = task.force_high_N != 0.0 or task.force_low_N != 0.0
+    rows = 3 if has_force else 2
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 3.2 * rows), squeeze=False)
+    fig.suptitle(f"{scenario.name}: operational-space control, arm torque + base velocity")
+
+    ax = axes[0, 0]
+    mask = np.asarray(task.position_mask_W) > 0.5
+    for axis, label in enumerate("xyz"):
+        if mask[axis]:
+            ax.plot(t, 100 * diag[ix["e" + label]], label=f"{label} error")
+    ax.axvline(scenario.metrics.settle_s, color="0.7", lw=0.8, ls="--")
+    ax.set(xlabel="time (s)", ylabel="position error (cm)", title="Tool position error (world)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+
+    ax = axes[0, 1]
+    ax.plot(t, np.degrees(np.linalg.norm(diag[ix["erx"] : ix["erz"] + 1], axis=0)), color="C3")
+    ax.set(xlabel="time (s)", ylabel="|orientation error| (deg)", title="Orientation error")
+    ax.grid(alpha=0.3)
+
+    ax = axes[1, 0]
+    q = logs["state"][:9]
+    poses = tool_poses(experiment.plant, q[:, :: max(1, q.shape[1] // 2000)])
+    p_tool = np.array([X.translation() for X in poses]).T
+    ax.plot(q[0], q[1], label="base (x, y)")
+    ax.plot(p_tool[0], p_tool[1], label="tool tip")
+    ax.plot(q[0, 0], q[1, 0], "ko", ms=4, label="start")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="Paths seen from above")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+
+    ax = axes[1, 1]
+    base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
+    ax.plot(t, base_speed, label="base speed (m/s)")
+    ax.plot(t, np.abs(logs["state"][11]), label="|base yaw rate| (rad/s)")
+    ax.set(xlabel="time (s)", title="Base motion")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+
+    if has_force:
+        s = TaskReference.slices()
+        axis = task.wrench_axis_F
+        desired = logs["task_reference"][s["wrench_d_F"]][axis]
+        error = diag[ix["emx"] + axis]
+        in_contact = diag[ix["in_contact"]] > 0.5
+        measured = np.where(in_contact, desired + error, np.nan)
+        ax = axes[2, 0]
+        ax.plot(t, desired, color="k", lw=1, label="setpoint")
+        ax.plot(t, measured, color="C1", lw=0.8, label="measured (filtered sensor)")
+        label = "normal force (N)" if axis >= 3 else "moment (N m)"
+        ax.set(xlabel="time (s)", ylabel=label, title="Force along the force-controlled axis")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax = axes[2, 1]
+        ax.plot(t, np.where(in_contact, error, np.nan), color="C1", lw=0.8)
+        for bound in (metrics.get("force_error_max_N"),):
+            if bound is not None:
+                ax.axhline(bound, color="0.6", ls=":", lw=0.8)
+                ax.axhline(-bound, color="0.6", ls=":", lw=0.8)
+        ax.set(xlabel="time (s)", ylabel="force error (N)", title="Force error in contact")
+        ax.grid(alpha=0.3)
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,327 @@
+"""``run``: one experiment end to end, its logs, metrics, figure, graph and replay."""
+
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from controllers import osf
+from controllers.layouts import TaskReference
+from controllers.osf_torque_controller import DIAGNOSTICS
+from diagrams.experiment import Experiment, initialize_context, make_experiment, tool_poses
+from diagrams.graph import write_graph
+from diagrams.scenario import Scenario, ScenarioError, load_scenario
+
+SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios.yaml"
+
+
+def scenario_names() -> list[str]:
+    """Names of the built-in scenarios, in file order."""
+    return list(yaml_load(filename=str(SCENARIOS_FILE)).keys())
+
+
+def parse_override(text: str) -> str:
+    """Turns ``a.b.c=value`` into the YAML mapping ``{a: {b: {c: value}}}``."""
+    if "=" not in text:
+        raise ScenarioError(f"--set expects key=value, got {text!r}")
+    key, value = text.split("=", 1)
+    parts = key.strip().split(".")
+    if not all(parts):
+        raise ScenarioError(f"--set key must be a dotted field name, got {key!r}")
+    yaml = value.strip()
+    for part in reversed(parts):
+        yaml = f"{{{part}: {yaml}}}"
+    return yaml
+
+
+def build_scenario(
+    name: str,
+    *,
+    scenario_file: str | None = None,
+    overrides: list[str] = (),
+    duration_s: float | None = None,
+) -> Scenario:
+    """The named built-in scenario, then the user's YAML file, then ``--set`` overrides."""
+    names = scenario_names()
+    if name not in names:
+        raise ScenarioError(f"unknown scenario {name!r} (one of: {', '.join(names)})")
+    scenario = load_scenario(filename=str(SCENARIOS_FILE), child_name=name)
+    if scenario_file is not None:
+        if not Path(scenario_file).is_file():
+            raise ScenarioError(f"--scenario-file {scenario_file!r} does not exist")
+        scenario = load_scenario(filename=scenario_file, defaults=scenario)
+    for text in overrides:
+        scenario = load_scenario(data=parse_override(text), defaults=scenario)
+    if duration_s is not None:
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise ScenarioError(f"--duration must be > 0 s, got {duration_s!r}")
+        scenario.duration_s = float(duration_s)
+    scenario.name = name
+    return scenario
+
+
+class _Progress:
+    """A one-line progress bar on stderr, updated a few times per simulated second."""
+
+    def __init__(self, name: str, duration_s: float, enabled: bool):
+        self._name, self._duration, self._enabled = name, duration_s, enabled
+        self._tty = sys.stderr.isatty()
+        # Redraw 50 times on a terminal; 10 lines into a log file.
+        self._step = duration_s / (50 if self._tty else 10)
+        self._next = 0.0
+        self._start = time.perf_counter()
+
+    def __call__(self, t: float) -> None:
+        if not self._enabled or t < self._next:
+            return
+        self._next = t + self._step
+        fraction = min(t / self._duration, 1.0)
+        bar = "#" * int(30 * fraction)
+        wall = time.perf_counter() - self._start
+        line = f"{self._name}: [{bar:<30}] {t:6.2f}/{self._duration:.2f} s sim, {wall:6.1f} s wall"
+        sys.stderr.write(f"\r{line}" if self._tty else f"{line}\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self._enabled:
+            self._next = 0.0
+            self(self._duration)
+            if self._tty:
+                sys.stderr.write("\n")
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    scenario: Scenario
+    metrics: dict
+    log: dict[str, np.ndarray]
+    out_dir: Path | None
+
+
+def simulate(
+    experiment: Experiment, *, progress: bool = False, meshcat: Meshcat | None = None
+) -> tuple[dict[str, np.ndarray], float, str]:
+    """Runs the experiment's diagram to its duration. Returns (log arrays, wall time, status)
+    where status is "ok" or why the run stopped early (a non-finite state)."""
+    scenario = experiment.scenario
+    simulator = Simulator(experiment.diagram)
+    context = simulator.get_mutable_context()
+    initialize_context(experiment, context)
+    bar = _Progress(scenario.name, scenario.duration_s, progress)
+    plant = experiment.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    stopped = []
+
+    def monitor(root_context):
+        bar(root_context.get_time())
+        x = plant.GetPositionsAndVelocities(plant_context)
+        if not np.all(np.isfinite(x)):
+            stopped.append(f"non-finite plant state at t = {root_context.get_time():.3f} s")
+            return EventStatus.ReachedTermination(experiment.diagram, stopped[-1])
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=True)
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration_s)
+    wall = time.perf_counter() - start
+    bar.close()
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    logs = {}
+    for name, sink in experiment.logs.items():
+        log = sink.FindLog(context)
+        logs[name] = log.data().copy()
+        logs.setdefault("t", log.sample_times().copy())
+    return logs, wall, (stopped[0] if stopped else "ok")
+
+
+def _masked_stats(values: np.ndarray, keep: np.ndarray) -> tuple[float | None, float | None]:
+    if values.size == 0 or not keep.any():
+        return None, None
+    v = np.abs(values[..., keep])
+    return float(v.max()), float(np.sqrt(np.mean(v**2)))
+
+
+def compute_metrics(
+    experiment: Experiment, logs: dict[str, np.ndarray], wall_s: float, status: str
+) -> dict:
+    """metrics.json for one run (SI units; windows as stated in the keys' docs, README)."""
+    scenario = experiment.scenario
+    t = logs["t"]
+    diag = logs["osf_diagnostics"]
+    ix = {name: i for i, name in enumerate(DIAGNOSTICS)}
+    ref = logs["task_reference"]
+    s = TaskReference.slices()
+    task = scenario.task
+    settle = scenario.metrics.settle_s
+    has_force = task.force_high_N != 0.0 or task.force_low_N != 0.0
+    in_contact = diag[ix["in_contact"]] > 0.5
+    touched = np.flatnonzero(in_contact) if has_force else np.array([0])
+    first_contact_s = float(t[touched[0]]) if has_force and touched.size else None
+
+    # Motion metrics: after settle_s (counted from first contact when there is a force task).
+    t0 = settle + (first_contact_s if has_force and first_contact_s is not None else 0.0)
+    window = t >= t0
+    e_p = diag[ix["ex"] : ix["ez"] + 1]
+    e_R = diag[ix["erx"] : ix["erz"] + 1]
+    mask_W = ref[s["position_mask_W"]][:, 0] > 0.5
+    pos_max, pos_rms = [], []
+    for axis in range(3):
+        if mask_W[axis]:
+            m, r = _masked_stats(e_p[axis], window)
+        else:
+            m, r = None, None
+        pos_max.append(m)
+        pos_rms.append(r)
+
+    # Errors projected on the motion-controlled axes of the task frame.
+    poses = tool_poses(experiment.plant, logs["state"][:9])
+    motion_norm = np.zeros(t.size)
+    rot_norm = np.zeros(t.size)
+    mask = np.asarray(task.motion_mask_F, float)
+    for k, X in enumerate(poses):
+        R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
+        Omega, _ = osf.selection_matrices(R_WF, mask)
+        motion_norm[k] = np.linalg.norm(Omega[3:, 3:] @ e_p[:, k])
+        rot_norm[k] = np.linalg.norm(Omega[:3, :3] @ e_R[:, k])
+    motion_max, _ = _masked_stats(motion_norm, window)
+    rot_max, rot_rms = _masked_stats(rot_norm, window)
+
+    # Force metrics: in steady contact, switch_settle_s after each setpoint switch excluded.
+    force = dict.fromkeys(
+        ("force_error_max_N", "force_error_rms_N", "force_error_p95_N", "force_error_max_all_N")
+    )
+    moment_max = None
+    contact_lost_s = None
+    if has_force and first_contact_s is not None:
+        wrench_W = logs["wrench_tool_tip"]
+        axis = task.wrench_axis_F
+        measured = np.zeros(t.size)
+        moments_F = np.zeros((2, t.size))
+        for k, X in enumerate(poses):
+            R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
+            w_F = np.concatenate([R_WF.T @ wrench_W[:3, k], R_WF.T @ wrench_W[3:, k]])
+            measured[k] = w_F[axis]
+            moments_F[:, k] = w_F[:2]
+        desired = ref[s["wrench_d_F"]][axis]
+        error = measured - desired
+        switches = np.flatnonzero(np.diff(desired) != 0) + 1
+        steady = window & in_contact
+        for k in switches:
+            steady &= ~((t >= t[k]) & (t < t[k] + scenario.metrics.switch_settle_s))
+        after_contact = t >= first_contact_s
+        if steady.any():
+            e = np.abs(error[steady])
+            force["force_error_max_N"] = float(e.max())
+            force["force_error_rms_N"] = float(np.sqrt(np.mean(e**2)))
+            force["force_error_p95_N"] = float(np.percentile(e, 95))
+        force["force_error_max_all_N"] = float(np.abs(error[after_contact]).max())
+        if (mask[:2] < 0.5).any() and steady.any():
+            moment_max = [float(np.abs(moments_F[i, steady]).max()) for i in range(2)]
+        dt = np.diff(t, prepend=t[0])
+        contact_lost_s = float(np.sum(dt[after_contact & ~in_contact]))
+
+    limits = np.array(
+        [
+            experiment.plant.get_joint_actuator(i).effort_limit()
+            for i in experiment.plant.GetJointActuatorIndices(
+                experiment.plant.GetModelInstanceByName("puma560")
+            )
+        ]
+    )
+    torque_peak = np.abs(logs["arm_torque"]).max(axis=1) / limits
+    base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
+    settings = yaml_load(data=yaml_dump_typed(scenario))
+    return {
+        "scenario": scenario.name,
+        "status": status,
+        "duration_s": float(t[-1]) if t.size else 0.0,
+        "settle_s": settle,
+        "switch_settle_s": scenario.metrics.switch_settle_s if has_force else None,
+        "first_contact_s": first_contact_s,
+        "position_error_max_m": pos_max,
+        "position_error_rms_m": pos_rms,
+        "motion_error_max_m": motion_max,
+        "orientation_error_max_rad": rot_max,
+        "orientation_error_rms_rad": rot_rms,
+        **force,
+        "moment_error_max_Nm": moment_max,
+        "torque_peak_fraction": [float(v) for v in torque_peak],
+        "torque_saturated_fraction_of_ticks": float(
+            np.mean(diag[ix["sat1"] : ix["sat6"] + 1].max(axis=0) > 0.5)
+        ),
+        "singularity_floor_fraction_of_ticks": float(np.mean(diag[ix["floored"]] > 0.5)),
+        "base_speed_max_mps": float(base_speed.max()),
+        "contact_lost_s": contact_lost_s,
+        "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
+        "wall_s": wall_s,
+        "settings": settings,
+    }
+
+
+def _finite_or_none(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    return value
+
+
+def run(
+    *,
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    out_dir: str | Path | None,
+    replay: bool = False,
+    progress: bool = False,
+    figure: bool = True,
+) -> RunResult:
+    """Builds and simulates ``scenario``; writes ``out_dir/<name>/`` (metrics.json, log.npz,
+    figure.png, diagram.dot/.svg, replay.html with ``replay``) all at once at the end, so a
+    failed run leaves nothing half-written. ``out_dir=None`` writes nothing."""
+    if replay and meshcat is None:
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+    experiment = make_experiment(scenario, meshcat)
+    logs, wall, status = simulate(experiment, progress=progress, meshcat=meshcat)
+    metrics = _finite_or_none(compute_metrics(experiment, logs, wall, status))
+    target = None
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        target = out_dir / scenario.name
+        staging = Path(tempfile.mkdtemp(prefix=f".{scenario.name}-", dir=out_dir))
+        try:
+            (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            np.savez_compressed(staging / "log.npz", **logs)
+            write_graph(experiment.diagram, staging / "diagram")
+            if figure:
+                from diagrams.figures import plot_run
+
+                plot_run(experiment, logs, metrics, staging / "figure.png")
+            if replay:
+                (staging / "replay.html").write_text(meshcat.StaticHtml())
+            if target.exists():
+                shutil.rmtree(target)
+            staging.rename(target)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return RunResult(scenario=experiment.scenario, metrics=metrics, log=logs, out_dir=target)
