@@ -1,0 +1,297 @@
+"""Tests for diagrams/station.py and diagrams/station_demo.py: each test names the property
+of the simulated station or of the controller's model that it protects."""
+
+import base64
+import math
+import re
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import PortDataType
+
+import models
+from diagrams.scenario import DEFAULT_Q0, ControllerModelConfig, Scenario
+from diagrams.station import (
+    make_controller_plant,
+    make_station,
+    station_plant,
+)
+from diagrams.station_demo import make_station_demo
+
+SEED = 4711
+N_CONFIGS = 10
+
+# The chassis as models/nomad_xr4000.sdf states it (mass, COM in the chassis frame, yaw
+# inertia about the COM): the controller-model tests compute the base block from these.
+CHASSIS_MASS = 150.0
+CHASSIS_COM = np.array([0.04, -0.03, 0.16])
+CHASSIS_IZZ_COM = 6.75
+
+# A start pose off the origin, arm in the default polishing posture, no scene.
+Q_START = np.array([0.3, -0.2, 0.4, *DEFAULT_Q0[3:]])
+BASE_VELOCITY = np.array([0.2, -0.1, 0.3])  # xdot m/s, ydot m/s, thetadot rad/s
+SETTLE_S = 0.5
+PUSH_S = 0.1
+JOINT1_PUSH = 2.0  # N m: small enough that the base's yaw loop (2e3 N m s/rad) barely sees it
+
+
+def random_q(rng: np.random.Generator) -> np.ndarray:
+    base = rng.uniform([-2.0, -2.0, -math.pi], [2.0, 2.0, math.pi])
+    return np.concatenate([base, rng.uniform(-1.5, 1.5, 6)])
+
+
+def chassis_base_block(theta: float, mass: float, com_xy: np.ndarray, izz_com: float):
+    """The chassis' contribution to the [x, y, theta] block of the joint-space inertia.
+
+    Its COM moves with v = (xdot, ydot) + thetadot e_z x p (p = R(theta) com_xy) and it
+    spins at thetadot about world Z.
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    px, py = np.array([[c, -s], [s, c]]) @ com_xy
+    return np.array(
+        [
+            [mass, 0.0, -mass * py],
+            [0.0, mass, mass * px],
+            [-mass * py, mass * px, izz_com + mass * (px**2 + py**2)],
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def sim_plant():
+    """The simulated plant (scene empty) and a context for it."""
+    plant = station_plant(make_station(Scenario(scene="empty")))
+    return plant, plant.CreateDefaultContext()
+
+
+# --- The base: a velocity loop; the arm: torque-driven. --------------------------------------
+
+
+def run_base_motion(arm_torque_extra: np.ndarray):
+    """Base commanded at BASE_VELOCITY, arm at gravity compensation of the start pose;
+    after SETTLE_S the arm torque gets ``arm_torque_extra`` for PUSH_S.
+    Returns (v after settling, v at the end, arm-block inertia at the end of settling)."""
+    station = make_station(Scenario(scene="empty", q0=list(Q_START)))
+    plant = station_plant(station)
+    context = station.CreateDefaultContext()
+    plant_context = plant.GetMyContextFromRoot(context)
+    gravity_compensation = -plant.CalcGravityGeneralizedForces(plant_context)[3:]
+    station.GetInputPort("base_desired_state").FixValue(
+        context, np.concatenate([Q_START[:3], BASE_VELOCITY])
+    )
+    station.GetInputPort("arm_torque").FixValue(context, gravity_compensation)
+    simulator = Simulator(station, context)
+    simulator.AdvanceTo(SETTLE_S)
+    v_settled = plant.GetVelocities(plant_context).copy()
+    M_arm = plant.CalcMassMatrix(plant_context)[3:, 3:]
+    station.GetInputPort("arm_torque").FixValue(context, gravity_compensation + arm_torque_extra)
+    simulator.AdvanceTo(SETTLE_S + PUSH_S)
+    return v_settled, plant.GetVelocities(plant_context).copy(), M_arm
+
+
+@pytest.fixture(scope="module")
+def base_runs():
+    push = np.zeros(6)
+    push[0] = JOINT1_PUSH
+    return {"plain": run_base_motion(np.zeros(6)), "push": run_base_motion(push)}
+
+
+def test_base_tracks_commanded_velocity(base_runs):
+    """After 0.5 s the base joint velocities equal the commanded ones within 1 %."""
+    v_settled, _, _ = base_runs["plain"]
+    assert_allclose(v_settled[:3], BASE_VELOCITY, rtol=0.01)
+
+
+def test_arm_torque_on_joint1_accelerates_joint1_while_base_holds_its_velocity(base_runs):
+    """A torque on joint 1 adds M_arm^-1 tau to the arm's acceleration (the base, servoed,
+    acts as locked), within 10 % (joint damping, finite servo gain); the base still moves
+    at its commanded velocity within 1 %."""
+    _, v_plain, M_arm = base_runs["plain"]
+    _, v_push, _ = base_runs["push"]
+    push = np.zeros(6)
+    push[0] = JOINT1_PUSH
+    expected_dv1 = np.linalg.solve(M_arm, push)[0] * PUSH_S
+    measured_dv1 = v_push[3] - v_plain[3]
+    assert measured_dv1 == pytest.approx(expected_dv1, rel=0.10)
+    assert abs(measured_dv1) > 0.02  # far above the runs' numerical noise
+    assert_allclose(v_push[:3], BASE_VELOCITY, rtol=0.01)
+
+
+# --- The controller's model. -----------------------------------------------------------------
+
+
+def test_diagonal_controller_chassis_has_com_on_the_yaw_axis():
+    """With `diagonal`, the controller's chassis has its COM on the yaw axis (same height),
+    the same mass, and the same yaw inertia about the axis as the simulated chassis."""
+    model = make_controller_plant(Scenario())
+    chassis = model.plant.GetBodyByName("chassis")
+    M = chassis.CalcSpatialInertiaInBodyFrame(model.context)
+    assert M.get_mass() == pytest.approx(CHASSIS_MASS, abs=0)
+    assert_allclose(M.get_com(), [0.0, 0.0, CHASSIS_COM[2]], atol=1e-15)
+    izz_axis = CHASSIS_IZZ_COM + CHASSIS_MASS * (CHASSIS_COM[0] ** 2 + CHASSIS_COM[1] ** 2)
+    assert M.CalcRotationalInertia().get_moments()[2] == pytest.approx(izz_axis, rel=1e-14)
+    products = M.CalcRotationalInertia().get_products()
+    assert_allclose(products, 0.0, atol=1e-15)
+
+
+def test_diagonal_controller_mass_matrix_differs_only_in_the_base_block(sim_plant):
+    """M_ctrl - M_sim is zero outside the [x, y, theta] block, and inside it equals
+    diag(m, m, Izz_axis) minus the full chassis' contribution (from the SDF's numbers)."""
+    plant, context = sim_plant
+    model = make_controller_plant(Scenario())
+    ctrl_context = model.context.Clone()
+    rng = np.random.default_rng(SEED)
+    izz_axis = CHASSIS_IZZ_COM + CHASSIS_MASS * (CHASSIS_COM[0] ** 2 + CHASSIS_COM[1] ** 2)
+    for _ in range(N_CONFIGS):
+        q = random_q(rng)
+        plant.SetPositions(context, q)
+        model.plant.SetPositions(ctrl_context, q)
+        D = model.plant.CalcMassMatrix(ctrl_context) - plant.CalcMassMatrix(context)
+        full = chassis_base_block(q[2], CHASSIS_MASS, CHASSIS_COM[:2], CHASSIS_IZZ_COM)
+        expected = np.diag([CHASSIS_MASS, CHASSIS_MASS, izz_axis]) - full
+        assert_allclose(D[:3, :3], expected, rtol=0, atol=1e-12)
+        assert_allclose(D[3:, :], 0.0, atol=1e-12)
+        assert_allclose(D[:, 3:], 0.0, atol=1e-12)
+        assert np.abs(expected).max() > 1.0  # the mismatch is real, not a rounding
+
+
+def test_full_controller_mass_matrix_equals_the_simulated_one(sim_plant):
+    """With `full`, the controller's model is the simulated robot: same M(q) to 1e-12."""
+    plant, context = sim_plant
+    model = make_controller_plant(
+        Scenario(controller_model=ControllerModelConfig(base_inertia="full"))
+    )
+    ctrl_context = model.context.Clone()
+    rng = np.random.default_rng(SEED + 1)
+    for _ in range(N_CONFIGS):
+        q = random_q(rng)
+        plant.SetPositions(context, q)
+        model.plant.SetPositions(ctrl_context, q)
+        assert_allclose(
+            model.plant.CalcMassMatrix(ctrl_context),
+            plant.CalcMassMatrix(context),
+            rtol=0,
+            atol=1e-12,
+        )
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.3])
+def test_base_mass_scale_scales_the_chassis(sim_plant, scale):
+    """base_mass_scale s makes the controller's chassis s times the true one (mass and
+    inertia): M_ctrl - M_sim = (s - 1) x the chassis' base block, nothing else."""
+    plant, context = sim_plant
+    model = make_controller_plant(
+        Scenario(controller_model=ControllerModelConfig(base_inertia="full", base_mass_scale=scale))
+    )
+    chassis = model.plant.GetBodyByName("chassis")
+    assert chassis.get_mass(model.context) == pytest.approx(scale * CHASSIS_MASS, rel=1e-15)
+    ctrl_context = model.context.Clone()
+    rng = np.random.default_rng(SEED + 2)
+    for _ in range(3):
+        q = random_q(rng)
+        plant.SetPositions(context, q)
+        model.plant.SetPositions(ctrl_context, q)
+        D = model.plant.CalcMassMatrix(ctrl_context) - plant.CalcMassMatrix(context)
+        full = chassis_base_block(q[2], CHASSIS_MASS, CHASSIS_COM[:2], CHASSIS_IZZ_COM)
+        assert_allclose(D[:3, :3], (scale - 1.0) * full, rtol=0, atol=1e-11)
+        assert_allclose(D[3:, :], 0.0, atol=1e-12)
+
+
+def test_controller_plant_starts_at_q0_and_names_the_tool_tip():
+    """The controller's template context holds q0 and its tool_tip frame is the tool's."""
+    q0 = Q_START
+    model = make_controller_plant(Scenario(q0=list(q0)))
+    assert_allclose(model.plant.GetPositions(model.context), q0, atol=0)
+    assert model.tool_tip.name() == "tool_tip"
+    assert model.tool_tip.body().name() == "tool"
+    assert model.plant.time_step() == 0.0
+    assert model.plant.num_positions() == models.NUM_JOINTS
+
+
+# --- Ports, names and visualization. ---------------------------------------------------------
+
+
+def test_station_exports_named_ports_of_the_right_size():
+    """Inputs arm_torque (6) and base_desired_state (6); outputs state (18) and the abstract
+    reaction_forces (one per joint), contact_results and body_poses (one per body)."""
+    station = make_station(Scenario())
+    assert station.get_name() == "station"
+    plant = station_plant(station)
+    assert station.num_input_ports() == 2
+    assert station.GetInputPort("arm_torque").size() == 6
+    assert station.GetInputPort("base_desired_state").size() == 6
+    assert station.GetOutputPort("state").size() == 18
+    context = station.CreateDefaultContext()
+    for name in ("reaction_forces", "contact_results", "body_poses"):
+        port = station.GetOutputPort(name)
+        assert port.get_data_type() == PortDataType.kAbstractValued, name
+    station.GetInputPort("arm_torque").FixValue(context, np.zeros(6))
+    station.GetInputPort("base_desired_state").FixValue(context, np.zeros(6))
+    reactions = station.GetOutputPort("reaction_forces").Eval(context)
+    assert len(reactions) == plant.num_joints()
+    assert all(isinstance(f, SpatialForce) for f in reactions)
+    assert isinstance(station.GetOutputPort("contact_results").Eval(context), ContactResults)
+    poses = station.GetOutputPort("body_poses").Eval(context)
+    assert len(poses) == plant.num_bodies()
+    assert all(isinstance(X, RigidTransform) for X in poses)
+    assert_allclose(station.GetOutputPort("state").Eval(context)[:9], DEFAULT_Q0, atol=0)
+
+
+def _msgpack_str(text: str) -> bytes:
+    data = text.encode()
+    assert len(data) < 32
+    return bytes([0xA0 | len(data)]) + data
+
+
+def _set_visible_command(path: str, visible: bool) -> bytes:
+    """The msgpack bytes of Meshcat's set_property(path, 'visible', visible)."""
+    return (
+        b"\x84"
+        + _msgpack_str("type")
+        + _msgpack_str("set_property")
+        + _msgpack_str("path")
+        + _msgpack_str(path)
+        + _msgpack_str("property")
+        + _msgpack_str("visible")
+        + _msgpack_str("value")
+        + (b"\xc3" if visible else b"\xc2")
+    )
+
+
+def test_station_with_meshcat_hides_the_collision_layer():
+    """With a Meshcat the station builds, draws both geometry layers, and hides the
+    collision layer by default."""
+    meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+    station = make_station(Scenario(scene="empty"), meshcat)
+    assert station.get_name() == "station"
+    context = station.CreateDefaultContext()
+    station.ForcedPublish(context)
+    assert meshcat.HasPath("/drake/visualizer")
+    assert meshcat.HasPath("/drake/collision")
+    html = meshcat.StaticHtml()
+    commands = [base64.b64decode(m) for m in re.findall(r"base64,([A-Za-z0-9+/=]+)", html)]
+    assert _set_visible_command("/drake/collision", False) in commands
+    assert _set_visible_command("/drake/collision", True) not in commands
+    assert _set_visible_command("/drake/visualizer", False) not in commands
+
+
+# --- The demo. -------------------------------------------------------------------------------
+
+
+def test_station_demo_runs_and_holds_q0():
+    """The passive demo simulates 0.3 s with a finite state that stays at q0 (1 mrad/mm)."""
+    scenario = Scenario()
+    diagram = make_station_demo(scenario)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.3)
+    station = diagram.GetSubsystemByName("station")
+    x = station.GetOutputPort("state").Eval(station.GetMyContextFromRoot(simulator.get_context()))
+    assert np.all(np.isfinite(x))
+    assert_allclose(x[:9], scenario.q0, atol=1e-3)
+    assert_allclose(x[9:], 0.0, atol=1e-2)
