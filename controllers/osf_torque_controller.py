@@ -187,6 +187,24 @@ class OsfTorqueController(LeafSystem):
     def gains(self) -> OsfGains:
         return self._gains
 
+    def set_initial_torque(self, context: Context, tau: np.ndarray) -> None:
+        """Sets the arm torque held until the first tick (6, N m), e.g. gravity compensation
+        at the initial pose: otherwise the arm falls freely for the first period, and the
+        force sensor reads the tool's inertia as a contact."""
+        tau = np.asarray(tau, float)
+        if tau.shape != (NUM_ARM,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"initial torque must be 6 finite values, got {tau!r}")
+        context.SetDiscreteState(
+            self._torque_index, np.clip(tau, -self._effort_limits, self._effort_limits)
+        )
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """The controller model's gravity torque on the arm joints at ``q`` (6, N m)."""
+        ctx = self._plant_context
+        self._plant.SetPositions(ctx, np.asarray(q, float))
+        self._plant.SetVelocities(ctx, np.zeros(NUM_JOINTS))
+        return -self._plant.CalcGravityGeneralizedForces(ctx)[NUM_BASE:]
+
     def force_integral(self, context: Context) -> np.ndarray:
         """The force-error integral [m; f] in the task frame, N s (N m s)."""
         return context.get_discrete_state(self._integral_index).get_value().copy()

@@ -275,7 +275,7 @@ class TaskReferenceSource(LeafSystem):
 # ---------------------------------------------------------------------------------------
 # Posture reference.
 
-POSTURE_MODES = ("none", "hold", "ellipse", "facing")
+POSTURE_MODES = ("none", "hold", "ellipse", "facing", "ellipse_facing")
 
 
 @dataclass(kw_only=True)
@@ -291,9 +291,12 @@ class PostureConfig:
     - ``facing``: ``k_facing`` on ``q[3]`` (PUMA joint 1) and ``k_arm`` on ``q[4:9]``, the
       base free: the base turns and drives to keep facing the tool. The paper's eq. 9,
       ``V = k_d (q4 - 0)^2``, is ``k_facing = 2 k_d`` with ``q_d[3] = 0``.
+    - ``ellipse_facing``: both: ``k_base`` on x, y along the ellipse (a back-and-forth line
+      with ``ellipse_minor_m = 0``) and ``k_facing`` on ``q[3]``, the base's yaw left to the
+      facing term. It carries the arm along a long surface while the base faces the tool.
     """
 
-    # One of "none", "hold", "ellipse", "facing".
+    # One of "none", "hold", "ellipse", "facing", "ellipse_facing".
     mode: str = "none"
     # Posture target [x m, y m, theta rad, q1..q6 rad], 9 finite values; in ellipse mode
     # q_d[0:2] is the ellipse's start point.
@@ -345,6 +348,10 @@ def posture_weights(config: PostureConfig) -> np.ndarray:
         k[2] = config.k_theta
         k[_FIRST_ARM_JOINT:] = config.k_arm
     elif config.mode == "facing":
+        k[_FIRST_ARM_JOINT] = config.k_facing
+        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+    elif config.mode == "ellipse_facing":
+        k[0:2] = config.k_base
         k[_FIRST_ARM_JOINT] = config.k_facing
         k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
     return k
@@ -423,7 +430,7 @@ class PostureReferenceSource(LeafSystem):
         q_d = out[self._slices["q_d"]]
         v_d = out[self._slices["v_d"]]
         q_d[:] = self._q_d
-        if self._config.mode == "ellipse":
+        if self._config.mode in ("ellipse", "ellipse_facing"):
             p, v, _ = ellipse_base_xy(self._config, t)
             q_d[0:2] = p
             v_d[0:2] = v

@@ -156,6 +156,11 @@ def initialize_context(experiment: Experiment, root_context: Context) -> None:
     servo.set_initial_base_position(
         servo.GetMyMutableContextFromRoot(root_context), np.asarray(scenario.q0[:3])
     )
+    # The arm starts held (gravity compensated), not falling for the first torque period.
+    torque = experiment.diagram.GetSubsystemByName("osf_torque_controller")
+    torque.set_initial_torque(
+        torque.GetMyMutableContextFromRoot(root_context), torque.gravity_torque(scenario.q0)
+    )
     # A sensor switched on with the tool already mounted: its filter starts at the tool's
     # weight, not at zero (which would read as a 15 N contact for the first few ms).
     sensor = experiment.diagram.GetSubsystemByName("force_sensor")

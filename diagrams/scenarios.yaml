@@ -89,3 +89,75 @@ force_moving:
   metrics:
     settle_s: 2.0
     switch_settle_s: 0.5
+
+polish_stationary:
+  name: polish_stationary
+  scene: canopy
+  duration_s: 14.0
+  q0: [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+  solve_q0: true
+  move_base: false
+  task:
+    # 3 cm above the crown, pad down. Force 10 N along tool Z, zero moments about tool X
+    # and Y (the pad follows the surface), motion along tool X, Y and about tool Z.
+    p0_W: [0.0, 0.0, 0.93]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    # Polishing strokes: a Lissajous of +-12 cm along X (6 s) and +-6 cm along Y (4 s).
+    sine_amplitude_W: [0.12, 0.0, 0.0]
+    sine_period_s: 6.0
+    sine2_amplitude_W: [0.0, 0.06, 0.0]
+    sine2_period_s: 4.0
+    start_s: 2.0
+    ramp_s: 1.0
+  posture:
+    mode: hold
+    k_base: 0.0
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5
+
+polish_moving:
+  name: polish_moving
+  scene: canopy
+  duration_s: 44.0
+  q0: [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+  solve_q0: true
+  task:
+    # From the crown, a 1 m sweep along the canopy (+-0.5 m along X in 40 s) with +-8 cm
+    # polishing strokes across it (5 s): the ends are out of the arm's reach from the
+    # start pose, so the base must carry the arm.
+    p0_W: [0.0, 0.0, 0.93]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    sine_amplitude_W: [0.5, 0.0, 0.0]
+    sine_period_s: 40.0
+    sine_phase_rad: 3.141592653589793
+    sine2_amplitude_W: [0.0, 0.08, 0.0]
+    sine2_period_s: 5.0
+    start_s: 2.0
+    ramp_s: 2.0
+  posture:
+    # The base follows the sweep (a back-and-forth line along X) and turns to face the
+    # tool (the paper's eq. 9 on PUMA joint 1).
+    mode: ellipse_facing
+    k_base: 1.0
+    k_facing: 1.0
+    ellipse_major_m: 1.0
+    ellipse_minor_m: 0.0
+    ellipse_period_s: 40.0
+    ellipse_start_s: 2.0
+    ramp_s: 2.0
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5

@@ -213,13 +213,16 @@ def test_ellipse_starts_at_rest_at_q_d():
         ("hold", [2, 2, 0.5, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]),
         ("ellipse", [2, 2, 0.5, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]),
         ("facing", [0, 0, 0, 1, 0.1, 0.1, 0.1, 0.1, 0.1]),
+        ("ellipse_facing", [2, 2, 0, 1, 0.1, 0.1, 0.1, 0.1, 0.1]),
     ],
 )
 def test_posture_weights_by_mode(mode, expected_k):
     config = PostureConfig(mode=mode, q_d=Q_D, k_base=2.0, k_theta=0.5, k_facing=1.0, k_arm=0.1)
     value = posture_at(PostureReferenceSource(config), 5.0)
     assert_array_equal(value["k"], expected_k)
-    if mode != "ellipse":
+    if mode in ("ellipse", "ellipse_facing"):
+        assert np.linalg.norm(value["v_d"][0:2]) > 0  # the base target moves
+    else:
         assert_array_equal(value["q_d"], Q_D)
         assert_array_equal(value["v_d"], np.zeros(9))
 
