@@ -4,7 +4,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from controllers import osf
@@ -34,7 +34,7 @@ class OsfGains:
     ki_force: float = 6.0
     kv_force: float = 25.0
     # The same for moment-controlled rotational axes: (rad/s^2)/(N m), /(N m s), 1/s.
-    kp_moment: float = 3.0
+    kp_moment: float = 40.0
     ki_moment: float = 60.0
     kv_moment: float = 25.0
     # Anti-windup: |integral of force error| <= this, N s (moments: N m s), >= 0.
@@ -138,8 +138,15 @@ class OsfTorqueController(LeafSystem):
     ``approach_speed_mps``, while moment axes hold the reference orientation.
     """
 
-    def __init__(self, controller_plant, gains: OsfGains | None = None):
+    def __init__(
+        self, controller_plant, gains: OsfGains | None = None, *, base_locked: bool = False
+    ):
         super().__init__()
+        # A base that is held still (never commanded) is not a degree of freedom: the OSF
+        # then runs on the arm's 6 joints alone (the paper's stand-alone PUMA), instead of
+        # assuming base motion that will not happen.
+        self._joints = slice(NUM_BASE, NUM_JOINTS) if base_locked else slice(0, NUM_JOINTS)
+        self._base_locked = base_locked
         self._gains = gains if gains is not None else OsfGains()
         self._gains.validate()
         self._plant = controller_plant.plant
@@ -149,6 +156,13 @@ class OsfTorqueController(LeafSystem):
         self._tool = controller_plant.tool_tip
         self._world = self._plant.world_frame()
         self._effort_limits = controller_plant.effort_limits
+        self._damping = np.zeros(NUM_JOINTS)
+        for index in range(self._plant.num_joints()):
+            joint = self._plant.get_joint(JointIndex(index))
+            if joint.num_velocities() == 1:
+                self._damping[joint.velocity_start()] = joint.GetDampingVector(
+                    self._plant_context
+                )[0]
         n = NUM_JOINTS
         self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
         self._wrench_port = self.DeclareVectorInputPort(name="wrench", size=6)
@@ -241,13 +255,17 @@ class OsfTorqueController(LeafSystem):
         Jdot_v = plant.CalcBiasSpatialAcceleration(
             ctx, JacobianWrtVariable.kV, self._tool, np.zeros(3), self._world, self._world
         ).get_coeffs()
-        b = plant.CalcBiasTerm(ctx)
+        # Coriolis/centrifugal plus the model's viscous joint damping (B G^2): both are part
+        # of the arm's model, and an uncompensated drag on the wrist tilts the pad.
+        b = plant.CalcBiasTerm(ctx) + self._damping * v
         grav = -plant.CalcGravityGeneralizedForces(ctx)
         X_WT = plant.CalcRelativeTransform(ctx, self._world, self._tool)
         R_WT = X_WT.rotation().matrix()
         p_WT = X_WT.translation()
-        terms = osf.osf_terms(M, J, eig_floor=g.eig_floor)
         V_WT = J @ v
+        j = self._joints
+        J_j = J[:, j]
+        terms = osf.osf_terms(M[j, j], J_j, eig_floor=g.eig_floor)
 
         s = self._task_slices
         p_WD = ref[s["p_WD"]]
@@ -306,8 +324,8 @@ class OsfTorqueController(LeafSystem):
             F_force = to_W(F_force_F)
             F_desired = np.zeros(6)
 
-        mu = osf.operational_bias(terms.Jbar, b, terms.Lambda, Jdot_v)
-        p = osf.operational_gravity(terms.Jbar, grav)
+        mu = osf.operational_bias(terms.Jbar, b[j], terms.Lambda, Jdot_v)
+        p = osf.operational_gravity(terms.Jbar, grav[j])
         F = terms.Lambda @ (Omega @ F_motion + F_force) + mu + p + F_desired
 
         # Null space: gravity (so that, with no error, Gamma = g exactly: J^T p holds only
@@ -321,8 +339,17 @@ class OsfTorqueController(LeafSystem):
             Gamma0 = -g.null_damping * v
         Gamma0 += grav
         Gamma0[:NUM_BASE] = 0.0
-        Gamma = osf.torque_command(J, F, terms.N, Gamma0)
+        Gamma = np.zeros(n)
+        Gamma[j] = osf.torque_command(J_j, F, terms.N, Gamma0[j])
         tau, saturated = osf.saturate(Gamma[NUM_BASE:], self._effort_limits)
+        # Jbar and N over all 9 joints for the tick; a locked base gets no share of either.
+        if self._base_locked:
+            Jbar = np.zeros((n, 6))
+            Jbar[j] = terms.Jbar
+            N = np.zeros((n, n))
+            N[j, j] = terms.N
+        else:
+            Jbar, N = terms.Jbar, terms.N
 
         diag = np.concatenate(
             [
@@ -335,8 +362,7 @@ class OsfTorqueController(LeafSystem):
             ]
         )
         tick = np.concatenate(
-            [q, p_WT, R_WT.reshape(9), V_WT, J.reshape(-1), terms.Jbar.reshape(-1),
-             terms.N.reshape(-1)]
+            [q, p_WT, R_WT.reshape(9), V_WT, J.reshape(-1), Jbar.reshape(-1), N.reshape(-1)]
         )  # fmt: skip
         discrete_state.set_value(self._torque_index, tau)
         discrete_state.set_value(self._diag_index, diag)

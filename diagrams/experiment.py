@@ -96,7 +96,8 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     model = make_controller_plant(scenario)
     sensor = builder.AddNamedSystem("force_sensor", ForceSensor(plant, scenario.force_sensor))
     torque = builder.AddNamedSystem(
-        "osf_torque_controller", OsfTorqueController(model, scenario.gains)
+        "osf_torque_controller",
+        OsfTorqueController(model, scenario.gains, base_locked=not scenario.move_base),
     )
     velocity = builder.AddNamedSystem(
         "null_space_velocity_controller", NullSpaceVelocityController(model, scenario.velocity)

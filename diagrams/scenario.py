@@ -59,7 +59,7 @@ class ControllerModelConfig:
 BASE_INERTIA_MODES = ("diagonal", "full")
 
 # A pose with the pad resting on the canopy's crown, facing it from -Y (see README).
-DEFAULT_Q0 = [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+DEFAULT_Q0 = [0.0, -0.72, 1.5707963267948966, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
 
 
 @dataclass(kw_only=True)

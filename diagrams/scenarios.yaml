@@ -3,7 +3,7 @@
 #
 # World layout: free motion in an empty scene with the base at the origin; force tracking
 # on a 0.8 x 0.6 m table whose top is at z = 0.62, centred at the origin, the base at
-# x = -0.9; polishing on the canopy (crown at (0, 0, 0.90)), the base on its -Y side.
+# x = -0.9; polishing on the canopy (crown at (0, 0, 0.85)), the base on its -Y side.
 
 free_motion_low:
   name: free_motion_low
@@ -94,13 +94,13 @@ polish_stationary:
   name: polish_stationary
   scene: canopy
   duration_s: 14.0
-  q0: [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+  q0: [0.0, -0.72, 1.5707963267948966, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
   solve_q0: true
   move_base: false
   task:
     # 3 cm above the crown, pad down. Force 10 N along tool Z, zero moments about tool X
     # and Y (the pad follows the surface), motion along tool X, Y and about tool Z.
-    p0_W: [0.0, 0.0, 0.93]
+    p0_W: [0.0, 0.0, 0.88]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [0, 0, 1, 1, 1, 0]
@@ -126,13 +126,13 @@ polish_moving:
   name: polish_moving
   scene: canopy
   duration_s: 44.0
-  q0: [0.0, -0.8, 1.5707963267948966, 0.188, 0.496, -2.368, 0.0, -1.271, 0.0]
+  q0: [0.0, -0.72, 1.5707963267948966, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
   solve_q0: true
   task:
     # From the crown, a 1 m sweep along the canopy (+-0.5 m along X in 40 s) with +-8 cm
     # polishing strokes across it (5 s): the ends are out of the arm's reach from the
     # start pose, so the base must carry the arm.
-    p0_W: [0.0, 0.0, 0.93]
+    p0_W: [0.0, 0.0, 0.88]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [0, 0, 1, 1, 1, 0]

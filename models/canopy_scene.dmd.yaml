@@ -8,7 +8,7 @@ directives:
     name: canopy_origin
     X_PF:
       base_frame: world
-      translation: [0.0, 0.0, 0.48]
+      translation: [0.0, 0.0, 0.45]
 - add_weld:
     parent: canopy_origin
     child: canopy::canopy

@@ -444,7 +444,7 @@ def test_canopy_targets_lie_on_the_dome():
         assert np.sum(((p - centre) / radii) ** 2) == pytest.approx(1.0, abs=1e-12), name
         assert np.linalg.norm(z) == pytest.approx(1.0, abs=1e-12), name
         assert (p - centre) @ z < 0, name  # inward
-    assert_allclose(reach_targets()["crown"][0], [0.0, 0.0, 0.90], atol=1e-12)
+    assert_allclose(reach_targets()["crown"][0], [0.0, 0.0, 0.85], atol=1e-12)
 
 
 @pytest.mark.parametrize("target", ["crown", "flank", "end_plus", "end_minus"])

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 
 from controllers import osf
 from controllers.layouts import PostureReference, TaskReferenceValue
@@ -69,7 +69,13 @@ def _dynamics(model, x):
         ctx, JacobianWrtVariable.kV, model.tool_tip, np.zeros(3), plant.world_frame(),
         plant.world_frame(),
     ).get_coeffs()  # fmt: skip
-    b = plant.CalcBiasTerm(ctx)
+    # The model's forward dynamics include its viscous joint damping: M qddot + Cv + Dv + g.
+    damping = np.zeros(N)
+    for i in range(plant.num_joints()):
+        joint = plant.get_joint(JointIndex(i))
+        if joint.num_velocities() == 1:
+            damping[joint.velocity_start()] = joint.GetDampingVector(ctx)[0]
+    b = plant.CalcBiasTerm(ctx) + damping * x[N:]
     g = -plant.CalcGravityGeneralizedForces(ctx)
     return M, J, Jdot_v, b, g
 
@@ -242,3 +248,23 @@ def test_bad_gains_name_the_field(model, field, value):
     setattr(gains, field, value)
     with pytest.raises(ValueError, match=field):
         OsfTorqueController(model, gains)
+
+
+def test_locked_base_runs_the_arm_alone(model):
+    """With base_locked, the law is the 6-joint OSF of the arm alone: with the base fixed,
+    the arm's task acceleration equals the PD command, and the base gets no torque."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    p, R = _tool_pose(model, q)
+    gains = OsfGains()
+    dut = OsfTorqueController(model, gains, base_locked=True)
+    ctx = dut.CreateDefaultContext()
+    offset = np.array([0.0, 0.01, 0.0])
+    _fix(dut, ctx, x, TaskReferenceValue.hold(p - offset, R))
+    _, gamma, _ = _tick(dut, ctx)
+    M, J, Jdot_v, b, g = _dynamics(model, x)
+    arm = slice(3, 9)
+    qddot_arm = np.linalg.solve(M[arm, arm], gamma[arm] - b[arm] - g[arm])
+    task_accel = J[:, arm] @ qddot_arm + Jdot_v
+    np.testing.assert_allclose(task_accel, -gains.kp * np.r_[0, 0, 0, offset], atol=1e-6)
+    np.testing.assert_array_equal(gamma[:3], 0)

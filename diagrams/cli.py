@@ -1,0 +1,441 @@
+"""``mobile-osf``: the command line. Each subcommand is a keyword-only function that tests (and
+other programs) can call; :func:`main` only parses arguments and maps errors to exit codes.
+
+Exit codes: 0 done; 1 a simulation stopped early (non-finite state); 2 bad input (unknown
+scenario, bad ``--set``, out-of-range value, missing file) or a usage error. Bad input is
+reported as one line ``mobile-osf: error: <message>`` on stderr, and nothing is written.
+"""
+
+import argparse
+import contextlib
+import copy
+import math
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from pydrake.geometry import Meshcat, MeshcatParams
+
+from diagrams.experiment import make_experiment
+from diagrams.graph import write_graph
+from diagrams.run import RunResult, build_scenario, run, scenario_names
+from diagrams.scenario import Scenario, ScenarioError
+
+PROG = "mobile-osf"
+
+# One line per built-in scenario: SPEC section 4, column "what".
+DESCRIPTIONS = {
+    "free_motion_low": "free motion: tool held still in the world while the base drives a "
+    "40 x 14 cm ellipse through the null space, one ellipse in 30 s",
+    "free_motion_high": "free motion: the same, one ellipse in 10 s",
+    "force_stationary": "force control: push down on the table, 20 N / 15 N square wave "
+    "switching every 2 s, other 5 DOF hold position; base still",
+    "force_moving": "force control: the same, the base on the 30 s ellipse through the null space",
+    "polish_stationary": "polishing: 10 N along tool Z into the unknown canopy, zero moments "
+    "about tool X/Y, sinusoidal strokes; base still",
+    "polish_moving": "polishing: the same while the base carries the arm along a 1 m sweep "
+    "and turns to face the tool",
+}
+
+# The key metrics `run` prints after a run (metrics.json holds them all).
+SUMMARY_KEYS = (
+    "position_error_max_m",
+    "motion_error_max_m",
+    "force_error_max_N",
+    "force_error_rms_N",
+    "torque_peak_fraction",
+    "realtime_factor",
+    "status",
+)
+
+
+class InputError(Exception):
+    """Bad input found before anything ran or was written (exit code 2)."""
+
+
+@contextlib.contextmanager
+def _checking_input() -> Iterator[None]:
+    """Turns the validation errors raised inside the block into :class:`InputError`."""
+    try:
+        yield
+    except (ScenarioError, ValueError) as e:
+        raise InputError(str(e)) from None
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split()) or "invalid input"
+
+
+def _fmt(value: object) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return ", ".join(_fmt(v) for v in value)
+    return str(value)
+
+
+def _check_duration(duration_s: float | None) -> None:
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise ScenarioError(f"--duration must be > 0 s, got {duration_s!r}")
+
+
+def _validate(scenario: Scenario) -> None:
+    """Everything make_experiment checks (ranges, IK reach, the diagram's wiring), on a copy so
+    the scenario that runs is exactly the one given."""
+    make_experiment(copy.deepcopy(scenario))
+
+
+def make_meshcat(port: int | None) -> Meshcat:
+    """A Meshcat server on localhost: ``port`` None picks the first free port from 7000,
+    0 lets the OS choose."""
+    params = MeshcatParams(host="localhost")
+    if port is not None:
+        params.port = port
+    try:
+        return Meshcat(params)
+    except RuntimeError as e:  # the port is taken
+        raise InputError(f"cannot start Meshcat on port {port}: {e}") from None
+
+
+def _wait_for_enter(wait: bool) -> None:
+    """Keeps the Meshcat server alive until Enter, when there is someone to press it."""
+    if not wait or not sys.stdin.isatty():
+        return
+    with contextlib.suppress(EOFError, KeyboardInterrupt):
+        input("Press Enter to exit (the Meshcat view closes with this program) ...")
+
+
+def station(*, duration_s: float, meshcat: bool, port: int | None, wait: bool) -> int:
+    """The robot and scene held passively at the default pose; prints what it measured."""
+    from diagrams.station_demo import run_station_demo
+
+    with _checking_input():
+        _check_duration(duration_s)
+        scenario = Scenario()
+        scenario.name = "station"
+        scenario.duration_s = duration_s
+    viewer = make_meshcat(port) if meshcat else None
+    if viewer is not None:
+        print(f"meshcat: {viewer.web_url()}", flush=True)
+    summary = run_station_demo(scenario=scenario, duration_s=duration_s, meshcat=viewer)
+    p = summary.tool_position_W
+    rate = summary.duration_s / summary.wall_s if summary.wall_s > 0 else float("inf")
+    print(
+        f"station: {summary.duration_s:.3g} s simulated in {summary.wall_s:.3g} s wall "
+        f"({rate:.3g}x real time)"
+    )
+    print(f"  tool tip (world): x = {p[0]:.4f} m, y = {p[1]:.4f} m, z = {p[2]:.4f} m")
+    print(f"  contact force:    {summary.contact_force_N:.3f} N")
+    print(f"  contact faces:    {summary.num_contact_faces} (hydroelastic)")
+    if viewer is not None:
+        print(f"meshcat: {viewer.web_url()} (the run is recorded: use the Animation controls)")
+        _wait_for_enter(wait)
+    return 0
+
+
+def print_summary(result: RunResult) -> None:
+    """Where the results went and a short table of the key metrics."""
+    if result.out_dir is not None:
+        files = sorted(p.name for p in result.out_dir.iterdir())
+        print(f"results: {result.out_dir}/ ({', '.join(files)})")
+    metrics = result.metrics
+    rows = []
+    for key in SUMMARY_KEYS:
+        value = metrics.get(key)
+        label = key
+        if key == "position_error_max_m":
+            label += " (x, y, z)"
+        elif key == "torque_peak_fraction":
+            label += " (max)"
+            values = [v for v in value or [] if v is not None]
+            value = max(values) if values else None
+        rows.append((label, _fmt(value)))
+    width = max(len(label) for label, _ in rows)
+    for label, text in rows:
+        print(f"  {label:<{width}}  {text}")
+
+
+def run_command(
+    *,
+    name: str,
+    scenario_file: str | None = None,
+    overrides: Sequence[str] = (),
+    duration_s: float | None = None,
+    out_dir: str | Path = "out",
+    meshcat: bool = False,
+    port: int | None = None,
+    replay: bool = False,
+    figure: bool = True,
+    quiet: bool = False,
+    wait: bool = True,
+) -> int:
+    """``mobile-osf run``: one experiment into ``out_dir/<name>/``."""
+    with _checking_input():
+        _check_duration(duration_s)
+        scenario = build_scenario(
+            name, scenario_file=scenario_file, overrides=list(overrides), duration_s=duration_s
+        )
+        _validate(scenario)
+    viewer = make_meshcat(port) if meshcat else None
+    if viewer is not None:
+        print(f"meshcat: {viewer.web_url()}", flush=True)
+    result = run(
+        scenario=scenario,
+        meshcat=viewer,
+        out_dir=out_dir,
+        replay=replay,
+        progress=not quiet,
+        figure=figure,
+    )
+    print_summary(result)
+    if viewer is not None:
+        print(f"meshcat: {viewer.web_url()} (the run is recorded: use the Animation controls)")
+        _wait_for_enter(wait)
+    status = result.metrics.get("status")
+    if status != "ok":
+        print(f"{PROG}: {name} stopped early: {status}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def graph_path(name: str, out: str | Path | None) -> Path:
+    """The .dot file ``graph`` writes (the .svg goes next to it)."""
+    if out is None:
+        return Path("out") / "graph" / f"{name}.dot"
+    path = Path(out)
+    if path.suffix in (".dot", ".svg"):
+        return path.with_suffix(".dot")
+    return path.with_name(path.name + ".dot")
+
+
+def graph(*, name: str, out: str | Path | None = None) -> int:
+    """``mobile-osf graph``: the experiment's diagram as Graphviz (and SVG with ``dot``)."""
+    with _checking_input():
+        experiment = make_experiment(build_scenario(name))
+    dot_path = graph_path(name, out)
+    dot_path.parent.mkdir(parents=True, exist_ok=True)
+    messages = write_graph(experiment.diagram, dot_path)
+    for path in (dot_path, dot_path.with_suffix(".svg")):
+        if path.exists():
+            print(f"wrote {path}")
+    for message in messages:
+        print(f"note: {message}")
+    return 0
+
+
+def list_scenarios() -> int:
+    """``mobile-osf list``: the built-in scenarios, one line each."""
+    names = scenario_names()
+    width = max(len(n) for n in names)
+    for n in names:
+        print(f"{n:<{width}}  {DESCRIPTIONS.get(n, '(no description)')}")
+    return 0
+
+
+def reproduce(
+    *,
+    out_dir: str | Path = "out",
+    duration_scale: float = 1.0,
+    only: Sequence[str] = (),
+    quiet: bool = False,
+) -> int:
+    """``mobile-osf reproduce``: the paper's experiments (the YAML durations times
+    ``duration_scale``), then ``out_dir/report.md``."""
+    from diagrams.report import write_report
+
+    with _checking_input():
+        if not (math.isfinite(duration_scale) and duration_scale > 0):
+            raise ScenarioError(f"--duration-scale must be > 0, got {duration_scale!r}")
+        names = list(dict.fromkeys(only)) if only else scenario_names()
+        scenarios = []
+        for n in names:
+            full = build_scenario(n)
+            scenario = build_scenario(n, duration_s=full.duration_s * duration_scale)
+            _validate(scenario)
+            scenarios.append(scenario)
+    results = {}
+    stopped = []
+    for scenario in scenarios:
+        result = run(scenario=scenario, out_dir=out_dir, progress=not quiet)
+        results[scenario.name] = result.metrics
+        if result.metrics.get("status") != "ok":
+            stopped.append(scenario.name)
+        print(f"{scenario.name}:")
+        print_summary(result)
+    report = write_report(results, Path(out_dir), duration_scale=duration_scale)
+    print(f"report: {report}")
+    if stopped:
+        print(f"{PROG}: stopped early: {', '.join(stopped)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be in 0..65535, got {value}")
+    return value
+
+
+def _add_meshcat_options(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--meshcat", action="store_true", help=f"serve a live 3D view of the {what} on localhost"
+    )
+    parser.add_argument(
+        "--port",
+        type=_port,
+        default=None,
+        help="Meshcat port (default: the first free one from 7000; 0: any free port)",
+    )
+    parser.add_argument(
+        "--no-wait",
+        dest="wait",
+        action="store_false",
+        help="with --meshcat, exit at once instead of waiting for Enter (never waits "
+        "without a terminal)",
+    )
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mobile-osf``."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Operational space control of a PUMA 560 on a Nomad XR4000 base, "
+        "simulated in Drake: the paper's experiments.",
+        epilog="Exit codes: 0 done, 1 a simulation stopped early, 2 bad input.",
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = commands.add_parser(
+        "station",
+        help="show the robot and scene, held passively at the default pose",
+        description="Simulates the station (robot, tool, canopy) with the arm held by a "
+        "joint-space controller and prints the tool position and the contact it makes.",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=Scenario().duration_s,
+        metavar="T",
+        help="simulated time, s (default %(default)s)",
+    )
+    _add_meshcat_options(p, "station")
+
+    p = commands.add_parser(
+        "run",
+        help="run one experiment and write its metrics, logs, figure and graph",
+        description="Runs scenario NAME (see `mobile-osf list`) and writes DIR/NAME/: "
+        "metrics.json, log.npz, figure.png, diagram.dot (and .svg), replay.html.",
+    )
+    p.add_argument("name", metavar="NAME", help="scenario name")
+    p.add_argument("--scenario-file", metavar="F", help="YAML file layered over the named scenario")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one field, e.g. gains.wn=20 or q0=[...] (repeatable)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="T",
+        help="simulated time, s (default: the scenario's)",
+    )
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    _add_meshcat_options(p, "run")
+    p.add_argument(
+        "--replay", action="store_true", help="also save a Meshcat replay, DIR/NAME/replay.html"
+    )
+    p.add_argument("--no-figure", dest="figure", action="store_false", help="skip figure.png")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = commands.add_parser(
+        "graph",
+        help="write an experiment's diagram as Graphviz (.dot, and .svg with dot)",
+        description="Builds scenario NAME's diagram and writes its Graphviz graph.",
+    )
+    p.add_argument("name", metavar="NAME", help="scenario name")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="the .dot file (default out/graph/NAME.dot; .svg next to it)",
+    )
+
+    commands.add_parser(
+        "list",
+        help="list the built-in scenarios",
+        description="The built-in scenarios (diagrams/scenarios.yaml), one line each.",
+    )
+
+    p = commands.add_parser(
+        "reproduce",
+        help="run the paper's experiments and write DIR/report.md",
+        description="Runs the six experiments (their full durations times S) into DIR and "
+        "writes DIR/report.md: the paper's figures, the bounds checked, PASS/FAIL.",
+    )
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument(
+        "--duration-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="multiply every scenario's duration by S (default 1.0)",
+    )
+    p.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="run only this scenario (repeatable)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parses ``argv`` and runs the subcommand; returns the exit code."""
+    args = make_parser().parse_args(argv)
+    try:
+        if args.command == "station":
+            return station(
+                duration_s=args.duration, meshcat=args.meshcat, port=args.port, wait=args.wait
+            )
+        if args.command == "run":
+            return run_command(
+                name=args.name,
+                scenario_file=args.scenario_file,
+                overrides=args.overrides,
+                duration_s=args.duration,
+                out_dir=args.out,
+                meshcat=args.meshcat,
+                port=args.port,
+                replay=args.replay,
+                figure=args.figure,
+                quiet=args.quiet,
+                wait=args.wait,
+            )
+        if args.command == "graph":
+            return graph(name=args.name, out=args.out)
+        if args.command == "list":
+            return list_scenarios()
+        if args.command == "reproduce":
+            return reproduce(
+                out_dir=args.out,
+                duration_scale=args.duration_scale,
+                only=args.only,
+                quiet=args.quiet,
+            )
+    except (InputError, ScenarioError) as e:
+        print(f"{PROG}: error: {_one_line(str(e))}", file=sys.stderr)
+        return 2
+    raise AssertionError(f"unhandled command {args.command!r}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
