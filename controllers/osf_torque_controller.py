@@ -30,9 +30,9 @@ class OsfGains:
     zeta: float = 0.9
     # Force PI (eq. 8) on force-controlled translational axes: proportional gain,
     # (m/s^2)/N, >= 0; integral gain, (m/s^2)/(N s), >= 0; velocity damping, 1/s, >= 0.
-    kp_force: float = 0.3
-    ki_force: float = 6.0
-    kv_force: float = 25.0
+    kp_force: float = 0.05
+    ki_force: float = 3.0
+    kv_force: float = 40.0
     # The same for moment-controlled rotational axes: (rad/s^2)/(N m), /(N m s), 1/s.
     kp_moment: float = 40.0
     ki_moment: float = 60.0

@@ -43,6 +43,8 @@ class Check:
 
     @property
     def result(self) -> str:
+        if self.passed is None and self.bound == "(reference)":
+            return "ref"
         return {True: "PASS", False: "FAIL", None: "n/a"}[self.passed]
 
 

@@ -1,18 +1,20 @@
 # The paper's experiments (section 5), each layered over the Scenario defaults
 # (diagrams/scenario.py). Override any field with --scenario-file or --set key=value.
 #
-# World layout: free motion in an empty scene with the base at the origin; force tracking
-# on a 0.8 x 0.6 m table whose top is at z = 0.62, centred at the origin, the base at
-# x = -0.9; polishing on the canopy (crown at (0, 0, 0.85)), the base on its -Y side.
+# World layout: the base always faces +Y (theta = pi/2), so the ellipse's 40 cm major axis
+# along world X is lateral to the arm (joint 1 absorbs it) rather than folding the elbow
+# against its limit. Free motion: empty scene, base at the origin, tool 0.65 m ahead.
+# Force tracking: a 0.8 x 0.6 m table, top at z = 0.62, centred at the origin, base at
+# y = -0.9. Polishing: the canopy (crown at (0, 0, 0.85)), base 0.72 m from its axis.
 
 free_motion_low:
   name: free_motion_low
   scene: empty
   duration_s: 32.0
-  q0: [0.0, 0.0, 0.0, 0.0, 0.6, -3.0, 0.0, -0.6, 0.0]
+  q0: [0.0, 0.0, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   task:
-    p0_W: [0.5, -0.15, 0.7]
+    p0_W: [0.0, 0.65, 0.75]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
   posture:
     mode: ellipse
@@ -26,10 +28,10 @@ free_motion_high:
   name: free_motion_high
   scene: empty
   duration_s: 12.0
-  q0: [0.0, 0.0, 0.0, 0.0, 0.6, -3.0, 0.0, -0.6, 0.0]
+  q0: [0.0, 0.0, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   task:
-    p0_W: [0.5, -0.15, 0.7]
+    p0_W: [0.0, 0.65, 0.75]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
   posture:
     mode: ellipse
@@ -43,15 +45,17 @@ force_stationary:
   name: force_stationary
   scene: table
   duration_s: 12.0
-  q0: [-0.9, 0.0, 0.0, 0.0, 0.6, -3.0, 0.0, -0.6, 0.0]
+  q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   move_base: false
   task:
     # 1 cm above the table: the pad approaches, touches, then tracks the square wave.
-    p0_W: [-0.35, -0.15, 0.63]
+    p0_W: [0.0, -0.25, 0.63]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [1, 1, 1, 1, 1, 0]
+    # The height is the force axis's: only x, y of p0_W are tracked.
+    position_mask_W: [1, 1, 0]
     wrench_axis_F: 5
     force_high_N: 20.0
     force_low_N: 15.0
@@ -68,13 +72,15 @@ force_moving:
   name: force_moving
   scene: table
   duration_s: 32.0
-  q0: [-0.9, 0.0, 0.0, 0.0, 0.6, -3.0, 0.0, -0.6, 0.0]
+  q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   task:
-    p0_W: [-0.35, -0.15, 0.63]
+    p0_W: [0.0, -0.25, 0.63]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [1, 1, 1, 1, 1, 0]
+    # The height is the force axis's: only x, y of p0_W are tracked.
+    position_mask_W: [1, 1, 0]
     wrench_axis_F: 5
     force_high_N: 20.0
     force_low_N: 15.0

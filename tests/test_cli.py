@@ -1,0 +1,178 @@
+"""Tests for diagrams/cli.py, run as the user runs it (a subprocess): each test names the
+property of the command line it protects. Bad input must fail fast, on one line, with exit
+code 2 and nothing written; good input must leave the documented files."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SUBCOMMANDS = ("station", "run", "graph", "list", "reproduce")
+SCENARIOS = (
+    "free_motion_low",
+    "free_motion_high",
+    "force_stationary",
+    "force_moving",
+    "polish_stationary",
+    "polish_moving",
+)
+SUBSYSTEMS = (
+    "station",
+    "force_sensor",
+    "osf_torque_controller",
+    "null_space_velocity_controller",
+    "base_velocity_servo",
+    "task_reference",
+    "posture_reference",
+)
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """``mobile-osf ARGS`` from the project root, with stdin closed (never a terminal)."""
+    return subprocess.run(
+        [sys.executable, "-m", "diagrams.cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=120,
+    )
+
+
+def test_help_lists_every_subcommand():
+    """``--help`` exits 0 and names each subcommand with its one-line description."""
+    result = cli("--help")
+    assert result.returncode == 0, result.stderr
+    for name in SUBCOMMANDS:
+        assert f"\n    {name}" in result.stdout
+    assert "run one experiment" in result.stdout
+
+
+@pytest.mark.parametrize("command", SUBCOMMANDS)
+def test_each_subcommand_has_help(command):
+    """``mobile-osf COMMAND --help`` exits 0 and shows that command's usage."""
+    result = cli(command, "--help")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"usage: mobile-osf {command}")
+
+
+def test_no_subcommand_is_a_usage_error():
+    """Without a subcommand argparse exits 2 (usage error), not 0 or a traceback."""
+    result = cli()
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+
+
+def test_list_names_all_six_scenarios():
+    """``list`` prints the six paper experiments, one line each, with a description."""
+    result = cli("list")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == list(SCENARIOS)
+    assert all(len(line.split()) > 3 for line in lines)
+
+
+def test_run_writes_results_and_layers_file_and_overrides(tmp_path):
+    """``run`` writes metrics.json, log.npz, figure.png and the graph under OUT/NAME, and the
+    scenario file and ``--set`` both reach the settings actually used."""
+    scenario_file = tmp_path / "wn.yaml"
+    scenario_file.write_text("gains: {wn: 40.0}\n")
+    out = tmp_path / "out"
+    result = cli(
+        "run", "free_motion_low", "--duration", "0.3", "--out", str(out), "--quiet",
+        "--scenario-file", str(scenario_file), "--set", "metrics.settle_s=0.1",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""  # --quiet: no progress bar
+    run_dir = out / "free_motion_low"
+    expected = ["metrics.json", "log.npz", "figure.png", "diagram.dot"]
+    if shutil.which("dot"):
+        expected.append("diagram.svg")
+    for name in expected:
+        assert (run_dir / name).stat().st_size > 0, name
+    assert str(run_dir) in result.stdout
+    assert "position_error_max_m" in result.stdout and "realtime_factor" in result.stdout
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["status"] == "ok"
+    assert metrics["duration_s"] == pytest.approx(0.3)
+    assert metrics["settings"]["gains"]["wn"] == 40.0
+    assert metrics["settle_s"] == 0.1
+    assert all(isinstance(e, float) for e in metrics["position_error_max_m"])
+    # Nothing but the run's folder: the staging folder is gone.
+    assert [p.name for p in out.iterdir()] == ["free_motion_low"]
+
+
+BAD_INPUTS = {
+    "unknown scenario": (["run", "no_such_scenario"], "no_such_scenario"),
+    "negative gain": (["run", "free_motion_low", "--set", "gains.wn=-1"], "gains.wn"),
+    "unknown key": (["run", "free_motion_low", "--set", "gains.kpp=1"], "gains.kpp"),
+    "wrong size": (["run", "free_motion_low", "--set", "q0=[1,2]"], "q0"),
+    "zero time step": (["run", "free_motion_low", "--set", "plant.time_step=0"], "time_step"),
+    "negative duration": (["run", "free_motion_low", "--duration", "-1"], "duration"),
+    "zero servo period": (
+        ["run", "free_motion_low", "--set", "base_servo.period_s=0"],
+        "base_servo.period_s",
+    ),
+    "missing scenario file": (
+        ["run", "free_motion_low", "--scenario-file", "MISSING/none.yaml"],
+        "--scenario-file",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(case, tmp_path):
+    """Each bad input exits 2 with exactly one stderr line naming the field, and creates no
+    output folder."""
+    args, field = BAD_INPUTS[case]
+    out = tmp_path / "out"
+    args = [a.replace("MISSING", str(tmp_path)) for a in args]
+    result = cli(*args, "--out", str(out), "--quiet")
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("mobile-osf: error:")
+    assert field in lines[0]
+    assert not out.exists()
+
+
+def test_graph_names_every_subsystem(tmp_path):
+    """``graph --out FILE`` writes a .dot naming each of the experiment's subsystems (and the
+    .svg next to it when Graphviz is installed)."""
+    dot = tmp_path / "g.dot"
+    result = cli("graph", "free_motion_low", "--out", str(dot))
+    assert result.returncode == 0, result.stderr
+    text = dot.read_text()
+    for name in SUBSYSTEMS:
+        assert name in text, name
+    assert str(dot) in result.stdout
+    if shutil.which("dot"):
+        assert (tmp_path / "g.svg").stat().st_size > 0
+
+
+def test_reproduce_writes_report_for_the_chosen_runs(tmp_path):
+    """``reproduce --only A --only B`` runs just those (scaled durations) and writes
+    report.md with their rows, the others marked not run, and links to their figures."""
+    out = tmp_path / "out"
+    result = cli(
+        "reproduce", "--duration-scale", "0.02", "--out", str(out),
+        "--only", "free_motion_low", "--only", "force_stationary", "--quiet",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = (out / "report.md").read_text()
+    rows = {line.split("|")[1].strip(): line for line in report.splitlines() if line[:2] == "| "}
+    assert "not run" not in rows["free_motion_low"]
+    assert "not run" not in rows["force_stationary"]
+    assert "not run" in rows["polish_moving"]
+    assert "(free_motion_low/figure.png)" in report
+    assert "(force_stationary/figure.png)" in report
+    assert (out / "free_motion_low" / "figure.png").exists()
+    assert not (out / "polish_moving").exists()
+    # The durations used are the YAML's times the scale (32 s and 12 s).
+    metrics = json.loads((out / "free_motion_low" / "metrics.json").read_text())
+    assert metrics["duration_s"] == pytest.approx(0.64)
+    assert "times 0.02" in report

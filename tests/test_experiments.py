@@ -1,0 +1,215 @@
+"""Tests for the six experiments through ``diagrams.run.run`` (what ``mobile-osf run`` calls)
+and for diagrams/report.py: each test names the property it protects. The runs are 1 s
+long: they check that every experiment builds, runs and reports, not the paper's numbers
+(those are the job of ``mobile-osf reproduce`` and its report)."""
+
+import base64
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from diagrams.experiment import LOGGED
+from diagrams.report import experiment_checks, write_report
+from diagrams.run import build_scenario, run, scenario_names
+from diagrams.scenario import Scenario
+from diagrams.station import make_controller_plant
+
+SCENARIOS = (
+    "free_motion_low",
+    "free_motion_high",
+    "force_stationary",
+    "force_moving",
+    "polish_stationary",
+    "polish_moving",
+)
+# The keys SPEC section 4 asks of every metrics.json.
+METRIC_KEYS = (
+    "scenario",
+    "duration_s",
+    "settle_s",
+    "position_error_max_m",
+    "position_error_rms_m",
+    "motion_error_max_m",
+    "orientation_error_max_rad",
+    "force_error_max_N",
+    "force_error_rms_N",
+    "force_error_p95_N",
+    "force_error_max_all_N",
+    "moment_error_max_Nm",
+    "torque_peak_fraction",
+    "base_speed_max_mps",
+    "contact_lost_s",
+    "realtime_factor",
+    "settings",
+)
+FORCE_KEYS = ("force_error_max_N", "force_error_rms_N", "force_error_p95_N")
+# 1 s runs: a short settle window so the metrics have samples to measure.
+SETTLE = "metrics.settle_s=0.25"
+
+
+def arm_effort_limits() -> np.ndarray:
+    model = make_controller_plant(Scenario())
+    plant = model.plant
+    return np.array(
+        [
+            plant.get_joint_actuator(i).effort_limit()
+            for i in plant.GetJointActuatorIndices(model.arm)
+        ]
+    )
+
+
+def non_finite_leaves(value, path="metrics"):
+    """Paths of every number in ``value`` that is not finite (None is allowed)."""
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in non_finite_leaves(v, f"{path}.{k}")]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value) for p in non_finite_leaves(v, f"{path}[{i}]")]
+    if isinstance(value, float) and not math.isfinite(value):
+        return [path]
+    return []
+
+
+def test_the_six_scenarios_are_the_papers():
+    """scenarios.yaml holds exactly the six experiments of SPEC section 4, in order."""
+    assert scenario_names() == list(SCENARIOS)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_experiment_runs_one_second_and_reports(name, tmp_path):
+    """1 s of each experiment: status ok, every SPEC metric present and finite (or None where
+    it does not apply), no NaN in the logs, torque within the joints' limits, and the files
+    on disk the same as the result returned."""
+    scenario = build_scenario(name, duration_s=1.0, overrides=[SETTLE])
+    figure = name == "polish_moving"  # one figure is enough; they cost ~1 s each
+    result = run(scenario=scenario, out_dir=tmp_path, figure=figure)
+    m = result.metrics
+    task = result.scenario.task
+
+    assert m["status"] == "ok"
+    assert m["scenario"] == name
+    missing = [k for k in METRIC_KEYS if k not in m]
+    assert not missing
+    assert non_finite_leaves(m) == []
+    assert m["duration_s"] == pytest.approx(1.0)
+    assert m["settle_s"] == 0.25
+    assert m["settings"]["name"] == name
+    assert m["settings"]["duration_s"] == 1.0
+
+    # Motion metrics: every world axis under position control is measured, the others not.
+    for key in ("position_error_max_m", "position_error_rms_m"):
+        assert len(m[key]) == 3
+        for axis, controlled in enumerate(task.position_mask_W):
+            assert (m[key][axis] is not None) == (controlled > 0.5), (key, axis)
+    assert m["motion_error_max_m"] >= 0.0
+    assert m["orientation_error_max_rad"] >= 0.0
+
+    # Force metrics exist exactly when there was contact with a force task.
+    has_force = task.force_high_N != 0.0 or task.force_low_N != 0.0
+    if name.startswith("force_"):
+        assert m["first_contact_s"] is not None, "the pad starts 1 cm above the table"
+    touched = has_force and m["first_contact_s"] is not None
+    for key in (*FORCE_KEYS, "force_error_max_all_N", "contact_lost_s"):
+        assert (m[key] is not None) == touched, key
+    if m["moment_error_max_Nm"] is not None:
+        assert name.startswith("polish_") and len(m["moment_error_max_Nm"]) == 2
+
+    # Torque within limits, in the log and in the metric.
+    limits = arm_effort_limits()
+    assert len(m["torque_peak_fraction"]) == 6
+    assert all(0.0 <= f <= 1.0 for f in m["torque_peak_fraction"])
+    tau = result.log["arm_torque"]
+    assert np.all(np.abs(tau) <= limits[:, None] * (1 + 1e-9))
+    np.testing.assert_allclose(np.abs(tau).max(axis=1) / limits, m["torque_peak_fraction"])
+
+    assert m["base_speed_max_mps"] >= 0.0
+    if not result.scenario.move_base:
+        assert m["base_speed_max_mps"] < 0.01, "a held base stays still"
+    assert m["realtime_factor"] > 0.0
+
+    # Logs: finite, one column per torque tick, saved as documented.
+    assert set(result.log) == set(LOGGED) | {"t"}
+    for key, values in result.log.items():
+        assert np.all(np.isfinite(values)), key
+        assert values.shape[-1] == result.log["t"].size, key
+    run_dir = tmp_path / name
+    assert result.out_dir == run_dir
+    with np.load(run_dir / "log.npz") as saved:
+        assert set(saved.files) == set(LOGGED) | {"t"}
+        np.testing.assert_array_equal(saved["state"], result.log["state"])
+    assert json.loads((run_dir / "metrics.json").read_text()) == m
+    assert (run_dir / "diagram.dot").exists()
+    assert (run_dir / "figure.png").exists() == figure
+    if figure:
+        assert (run_dir / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_replay_contains_the_scene(tmp_path):
+    """``replay=True`` saves replay.html holding the recorded scene: robot, tool and canopy
+    (Meshcat's commands are msgpack, base64-embedded)."""
+    scenario = build_scenario("polish_stationary", duration_s=0.3)
+    result = run(scenario=scenario, out_dir=tmp_path, replay=True, figure=False)
+    html = (result.out_dir / "replay.html").read_text()
+    blobs = re.findall(r"base64,([A-Za-z0-9+/=]+)", html)
+    data = b"".join(base64.b64decode(blob) for blob in blobs)
+    for model in (b"puma560", b"nomad_xr4000", b"polishing_tool", b"canopy"):
+        assert model in data, model
+    assert b"animation" in data  # the recording, not just the last frame
+
+
+def passing_metrics() -> dict[str, dict]:
+    """Synthetic metrics that meet every bound of the report."""
+    common = {"torque_peak_fraction": [0.2, 0.9, 0.1, 0.0, 0.0, 0.0], "status": "ok"}
+    return {
+        "free_motion_low": {**common, "position_error_max_m": [0.004, 0.001, 0.0001]},
+        "free_motion_high": {**common, "position_error_max_m": [0.015, 0.003, 0.0002]},
+        "force_stationary": {**common, "force_error_max_N": 1.0, "force_error_rms_N": 0.3},
+        "force_moving": {**common, "force_error_max_N": 2.0, "force_error_rms_N": 0.6},
+        "polish_stationary": {**common, "force_error_max_N": 1.5, "contact_lost_s": 0.0},
+        "polish_moving": {
+            **common,
+            "force_error_max_N": 1.8,
+            "motion_error_max_m": 0.05,
+            "contact_lost_s": 0.0,
+        },
+    }
+
+
+def test_report_passes_within_the_papers_bounds_and_fails_outside(tmp_path):
+    """Each bound decides: metrics inside every bound all PASS; pushing one metric past its
+    bound (or breaking a trend) turns exactly that check to FAIL."""
+    results = passing_metrics()
+    for name in SCENARIOS:
+        assert all(c.passed in (True, None) for c in experiment_checks(name, results)), name
+    broken = {
+        ("free_motion_low", "position_error_max_m"): [0.011, 0.0, 0.0],
+        ("free_motion_high", "position_error_max_m"): [0.003, 0.0, 0.0],  # below low's
+        ("force_moving", "force_error_rms_N"): 0.1,  # below stationary's
+        ("polish_stationary", "force_error_max_N"): 2.1,
+        ("polish_moving", "motion_error_max_m"): 0.08,
+        ("polish_moving", "contact_lost_s"): 0.01,
+        ("force_stationary", "torque_peak_fraction"): [1.01, 0, 0, 0, 0, 0],
+        ("force_moving", "status"): "non-finite plant state at t = 1.000 s",
+    }
+    for (name, key), value in broken.items():
+        bad = passing_metrics()
+        bad[name][key] = value
+        failed = [c.what for c in experiment_checks(name, bad) if c.passed is False]
+        assert len(failed) == 1, (name, key, failed)
+    path = write_report(results, tmp_path)
+    assert path == tmp_path / "report.md"
+    assert "FAIL" not in path.read_text()
+
+
+def test_report_survives_missing_runs_and_none_values(tmp_path):
+    """A report from partial results (None metrics, runs missing) writes "n/a" and "not run"
+    instead of failing."""
+    results = {
+        "free_motion_low": {"position_error_max_m": [None, None, None], "status": "ok"},
+        "force_moving": {"force_error_max_N": None, "torque_peak_fraction": None},
+    }
+    text = write_report(results, tmp_path, duration_scale=0.5).read_text()
+    assert "n/a" in text and "not run" in text and "FAIL" not in text
+    assert "times 0.5" in text
