@@ -160,9 +160,9 @@ class OsfTorqueController(LeafSystem):
         for index in range(self._plant.num_joints()):
             joint = self._plant.get_joint(JointIndex(index))
             if joint.num_velocities() == 1:
-                self._damping[joint.velocity_start()] = joint.GetDampingVector(
-                    self._plant_context
-                )[0]
+                self._damping[joint.velocity_start()] = joint.GetDampingVector(self._plant_context)[
+                    0
+                ]
         n = NUM_JOINTS
         self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
         self._wrench_port = self.DeclareVectorInputPort(name="wrench", size=6)
@@ -375,5 +375,3 @@ class OsfTorqueController(LeafSystem):
 def diagnostics_index(name: str) -> int:
     """Index of a named entry in the ``diagnostics`` output."""
     return DIAGNOSTICS.index(name)
-
-

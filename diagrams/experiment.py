@@ -72,8 +72,9 @@ def resolve_initial_configuration(scenario: Scenario) -> Scenario:
     X = model.plant.CalcRelativeTransform(ctx, model.plant.world_frame(), model.tool_tip)
     if not ok or np.linalg.norm(X.translation() - task.p0_W) > 1e-3:
         raise ScenarioError(
-            f"task.p0_W {list(task.p0_W)} is out of the arm's reach from base q0[:3] = "
-            f"{list(q_seed[:3])}"
+            f"task.p0_W {[float(v) for v in task.p0_W]} is out of the arm's reach from base "
+            "q0[:3] = "
+            f"{[round(float(v), 4) for v in q_seed[:3]]}"
         )
     scenario.q0 = [float(v) for v in q]
     return scenario

@@ -112,9 +112,7 @@ def diagonal_base_inertia(M_BBo_B: SpatialInertia) -> SpatialInertia:
     Izz_axis = I_BBcm.get_moments()[2] + mass * (p_BoBcm[0] ** 2 + p_BoBcm[1] ** 2)
     Ixx, Iyy, _ = I_BBcm.get_moments()
     p_new = np.array([0.0, 0.0, p_BoBcm[2]])
-    return SpatialInertia.MakeFromCentralInertia(
-        mass, p_new, RotationalInertia(Ixx, Iyy, Izz_axis)
-    )
+    return SpatialInertia.MakeFromCentralInertia(mass, p_new, RotationalInertia(Ixx, Iyy, Izz_axis))
 
 
 def make_controller_plant(scenario: Scenario) -> ControllerPlant:

@@ -12,6 +12,7 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
+from diagrams.ik import solve_tool_pose
 from diagrams.scenario import Scenario
 from diagrams.station import make_controller_plant, make_station, station_plant, tool_pose
 from models import NUM_JOINTS
@@ -28,8 +29,32 @@ class StationSummary:
     num_contact_faces: int
 
 
+# How far the hold target puts the pad into the surface below q0's tool pose, m: enough
+# for a visible contact patch and a few newtons.
+PRESS_DEPTH_M = 0.003
+
+
+def hold_target(scenario: Scenario, model) -> np.ndarray:
+    """Joint positions with the tool PRESS_DEPTH_M below its pose at q0 (base unchanged)."""
+    q0 = np.asarray(scenario.q0, float)
+    ctx = model.context.Clone()
+    model.plant.SetPositions(ctx, q0)
+    X_WT = model.plant.CalcRelativeTransform(ctx, model.plant.world_frame(), model.tool_tip)
+    R = X_WT.rotation().matrix()
+    ok, q = solve_tool_pose(
+        model.plant,
+        X_WT.translation() - [0.0, 0.0, PRESS_DEPTH_M],
+        R[:, 2],
+        q0,
+        base_fixed=q0[:3],
+        R_WT=R,
+    )
+    return q if ok else q0
+
+
 def make_station_demo(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
-    """Station + a joint PD with gravity compensation holding ``scenario.q0``."""
+    """Station + a joint PD with gravity compensation holding the tool pressed
+    PRESS_DEPTH_M into whatever is under its pose at ``scenario.q0``."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
     model = make_controller_plant(scenario)
@@ -44,7 +69,7 @@ def make_station_demo(scenario: Scenario, meshcat: Meshcat | None = None) -> Dia
             has_reference_acceleration=False,
         ),
     )
-    desired = np.concatenate([scenario.q0, np.zeros(n)])
+    desired = np.concatenate([hold_target(scenario, model), np.zeros(n)])
     target = builder.AddNamedSystem("target", ConstantVectorSource(desired))
     select_arm = builder.AddNamedSystem("select_arm", MatrixGain(np.eye(n)[3:, :]))
     base_hold = builder.AddNamedSystem(
@@ -85,6 +110,8 @@ def run_station_demo(
         info = results.hydroelastic_contact_info(i)
         force += info.F_Ac_W().translational()
         faces += info.contact_surface().num_faces()
+    for i in range(results.num_point_pair_contacts()):
+        force += results.point_pair_contact_info(i).contact_force()
     return StationSummary(
         duration_s=duration_s,
         wall_s=wall,
