@@ -22,7 +22,7 @@ from diagrams.station import (
     make_station,
     station_plant,
 )
-from diagrams.station_demo import make_station_demo
+from diagrams.station_demo import make_station_demo, run_station_demo
 
 SEED = 4711
 N_CONFIGS = 10
@@ -284,14 +284,19 @@ def test_station_with_meshcat_hides_the_collision_layer():
 # --- The demo. -------------------------------------------------------------------------------
 
 
-def test_station_demo_runs_and_holds_q0():
-    """The passive demo simulates 0.3 s with a finite state that stays at q0 (1 mrad/mm)."""
+def test_station_demo_holds_the_pad_pressed_on_the_canopy():
+    """The passive demo simulates 0.3 s with a finite state near q0 (the hold target is the
+    tool PRESS_DEPTH_M lower) and the pad pressing on the crown with a few newtons."""
     scenario = Scenario()
+    summary = run_station_demo(scenario=scenario, duration_s=0.3)
+    assert np.all(np.isfinite(summary.tool_position_W))
+    assert summary.num_contact_faces > 0
+    assert 1.0 < summary.contact_force_N < 20.0
     diagram = make_station_demo(scenario)
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.3)
     station = diagram.GetSubsystemByName("station")
     x = station.GetOutputPort("state").Eval(station.GetMyContextFromRoot(simulator.get_context()))
     assert np.all(np.isfinite(x))
-    assert_allclose(x[:9], scenario.q0, atol=1e-3)
+    assert_allclose(x[:9], scenario.q0, atol=2e-2)
     assert_allclose(x[9:], 0.0, atol=1e-2)
