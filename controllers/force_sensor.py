@@ -97,18 +97,26 @@ def low_pass_coefficient(cutoff_hz: float, period_s: float) -> float:
     return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period_s)
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a x b for 3-vectors; np.cross costs ~15 us a call in numpy 2, this ~2 us, and the
+    sensor calls it twice every millisecond."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def gravity_wrench(mass: float, p_SoScm_S: FloatArray, g_S: FloatArray) -> FloatArray:
     """The gravity wrench on a body of ``mass`` with COM at p_SoScm_S, about So, in S.
 
     ``g_S`` is the gravity vector (m/s^2) expressed in S. Returns [torque; force]."""
     f_S = mass * g_S
-    return np.concatenate((np.cross(p_SoScm_S, f_S), f_S))
+    return np.concatenate((_cross(p_SoScm_S, f_S), f_S))
 
 
 def shift_wrench(F_P: FloatArray, p_PQ: FloatArray) -> FloatArray:
     """Moves the reference point of a wrench [torque; force] from P to Q (same frame):
     torque_Q = torque_P - p_PQ x force, as ``SpatialForce.Shift``."""
-    return np.concatenate((F_P[:3] - np.cross(p_PQ, F_P[3:]), F_P[3:]))
+    return np.concatenate((F_P[:3] - _cross(p_PQ, F_P[3:]), F_P[3:]))
 
 
 def rotate_wrench(R_AB: FloatArray, F_B: FloatArray) -> FloatArray:

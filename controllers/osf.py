@@ -13,6 +13,7 @@ copies, but they validate shapes: a silently broadcast 9 x 9 against 6 x 9 is fa
 expensive to debug than the check is to run.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,9 @@ class OsfTerms:
     floored: bool
 
 
-def osf_terms(M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6) -> OsfTerms:
+def osf_terms(
+    M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6, validate: bool = True
+) -> OsfTerms:
     """Computes Lambda, Jbar and N, bounded near kinematic singularities.
 
     ``Lambda`` is built from the eigendecomposition of ``J M^-1 J^T`` with each eigenvalue
@@ -93,38 +96,22 @@ def osf_terms(M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6) -> OsfTerm
     rows in 1/(kg m^2), translational in 1/kg); it is meant to be far below the values
     seen away from singularities, not to regularise ordinary configurations.
 
+    ``validate=False`` skips the input checks (a controller whose M comes from Drake's
+    CalcMassMatrix, symmetric positive definite by construction, at 1 kHz); the numbers
+    are the same.
+
     Raises:
         ValueError: if shapes mismatch, an input is not finite, ``eig_floor <= 0``, or
-            ``M`` is not symmetric positive definite.
+            ``M`` is not symmetric positive definite (only with ``validate``).
     """
     M = np.asarray(M, dtype=np.float64)
     J = np.asarray(J, dtype=np.float64)
-    if M.ndim != 2 or M.shape[0] != M.shape[1] or M.shape[0] == 0:
-        raise ValueError(f"M must be a non-empty square matrix, got shape {M.shape}")
+    if validate:
+        _check_osf_inputs(M, J, eig_floor)
     n = M.shape[0]
-    if J.shape != (TASK_DIM, n):
-        raise ValueError(f"J must have shape {(TASK_DIM, n)} to match M, got {J.shape}")
-    if not eig_floor > 0.0:
-        raise ValueError(f"eig_floor must be positive, got {eig_floor}")
-    # numpy's cholesky returns NaN rather than raising on non-finite input.
-    if not (np.isfinite(M).all() and np.isfinite(J).all()):
-        raise ValueError("M and J must be finite")
-    # cholesky reads only the lower triangle, so an asymmetric M would pass unnoticed.
-    scale = np.abs(M).max()
-    if np.abs(M - M.T).max() > _SYMMETRY_RTOL * scale:
-        raise ValueError("M must be symmetric")
-    try:
-        L = np.linalg.cholesky(M)
-    except np.linalg.LinAlgError as e:
-        raise ValueError(f"M must be symmetric positive definite: {e}") from None
-
-    # With M = L L^T: Y = L^-1 J^T, so J M^-1 J^T = Y^T Y, which is positive
-    # semidefinite by construction (rounding cannot make it indefinite by more than
-    # eps-level), and M^-1 J^T = L^-T Y. numpy has no triangular solve; LU on a 9 x 9
-    # triangular factor is cheap and exact enough.
-    Y = np.linalg.solve(L, J.T)
-    Minv_JT = np.linalg.solve(L.T, Y)
-    JMJ = Y.T @ Y
+    # One LU solve for M^-1 J^T; J M^-1 J^T is then symmetrised against rounding.
+    Minv_JT = np.linalg.solve(M, J.T)
+    JMJ = J @ Minv_JT
     JMJ = 0.5 * (JMJ + JMJ.T)
 
     eigenvalues, V = np.linalg.eigh(JMJ)
@@ -142,6 +129,27 @@ def osf_terms(M: ArrayLike, J: ArrayLike, *, eig_floor: float = 1e-6) -> OsfTerm
         eigenvalues=_freeze(eigenvalues),
         floored=floored,
     )
+
+
+def _check_osf_inputs(M: FloatArray, J: FloatArray, eig_floor: float) -> None:
+    if M.ndim != 2 or M.shape[0] != M.shape[1] or M.shape[0] == 0:
+        raise ValueError(f"M must be a non-empty square matrix, got shape {M.shape}")
+    n = M.shape[0]
+    if J.shape != (TASK_DIM, n):
+        raise ValueError(f"J must have shape {(TASK_DIM, n)} to match M, got {J.shape}")
+    if not eig_floor > 0.0:
+        raise ValueError(f"eig_floor must be positive, got {eig_floor}")
+    # numpy's cholesky returns NaN rather than raising on non-finite input.
+    if not (np.isfinite(M).all() and np.isfinite(J).all()):
+        raise ValueError("M and J must be finite")
+    # cholesky reads only the lower triangle, so an asymmetric M would pass unnoticed.
+    scale = np.abs(M).max()
+    if np.abs(M - M.T).max() > _SYMMETRY_RTOL * scale:
+        raise ValueError("M must be symmetric")
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError as e:
+        raise ValueError(f"M must be symmetric positive definite: {e}") from None
 
 
 def osf_matrices(
@@ -172,23 +180,31 @@ def velocity_command(Jbar: ArrayLike, dx: ArrayLike, N: ArrayLike, dq0: ArrayLik
     return Jbar @ dx + N @ dq0
 
 
-def selection_matrices(R_WF: ArrayLike, motion_mask: ArrayLike) -> tuple[FloatArray, FloatArray]:
+def selection_matrices(
+    R_WF: ArrayLike, motion_mask: ArrayLike, *, validate: bool = True
+) -> tuple[FloatArray, FloatArray]:
     """Returns ``(Omega, Omegabar)``, the motion and force selection matrices in world.
 
     ``motion_mask`` holds six 0/1 flags ``[rx, ry, rz, x, y, z]`` about/along the axes of
     task frame F (1: motion-controlled, 0: force-controlled). Each 3 x 3 block of Omega is
     ``R_WF diag(mask) R_WF^T``, and ``Omegabar = I - Omega``.
 
+    ``validate=False`` skips the checks below, for a caller that built R_WF from a pose and
+    the mask from a checked configuration.
+
     Raises:
         ValueError: on bad shapes, a mask entry other than 0 or 1, or a non-orthonormal
-            ``R_WF``.
+            ``R_WF`` (only with ``validate``).
     """
-    R_WF = _as_float_array("R_WF", R_WF, (3, 3))
-    mask = _as_float_array("motion_mask", motion_mask, (TASK_DIM,))
-    if not np.all((mask == 0.0) | (mask == 1.0)):
-        raise ValueError(f"motion_mask entries must be 0 or 1, got {mask}")
-    if not np.allclose(R_WF @ R_WF.T, np.eye(3), rtol=0.0, atol=_ROTATION_ATOL):
-        raise ValueError("R_WF must be a rotation matrix (R R^T = I)")
+    if validate:
+        R_WF = _as_float_array("R_WF", R_WF, (3, 3))
+        mask = _as_float_array("motion_mask", motion_mask, (TASK_DIM,))
+        if not np.all((mask == 0.0) | (mask == 1.0)):
+            raise ValueError(f"motion_mask entries must be 0 or 1, got {mask}")
+        if not np.allclose(R_WF @ R_WF.T, np.eye(3), rtol=0.0, atol=_ROTATION_ATOL):
+            raise ValueError("R_WF must be a rotation matrix (R R^T = I)")
+    else:
+        mask = motion_mask
     Omega = np.zeros((TASK_DIM, TASK_DIM))
     # Scaling R's columns by the mask is R diag(mask) without forming diag(mask).
     Omega[:3, :3] = (R_WF * mask[:3]) @ R_WF.T
@@ -206,43 +222,41 @@ def orientation_error(R_WA: ArrayLike, R_WD: ArrayLike) -> FloatArray:
     """
     R_WA = _as_float_array("R_WA", R_WA, (3, 3))
     R_WD = _as_float_array("R_WD", R_WD, (3, 3))
-    R = R_WA @ R_WD.T
+    # Plain floats: this runs every controller tick, and scalar numpy math costs ~1 us an op.
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (R_WA @ R_WD.T).tolist()
     # Shepperd's method: extract the quaternion from the largest of the four diagonal
     # combinations, which keeps the divisor >= 1/2 and is well conditioned at every
     # angle, unlike acos((trace - 1) / 2), which loses the axis near 0 and near pi.
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
-    candidates = (trace, R[0, 0], R[1, 1], R[2, 2])
-    k = int(np.argmax(candidates))
+    trace = r00 + r11 + r22
+    k = max(range(4), key=(trace, r00, r11, r22).__getitem__)
     if k == 0:
-        w = 0.5 * np.sqrt(max(1.0 + trace, 0.0))
-        s = 0.25 / w
-        v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) * s
+        w = 0.5 * math.sqrt(max(1.0 + trace, 0.0))
+        f = 0.25 / w
+        vx, vy, vz = (r21 - r12) * f, (r02 - r20) * f, (r10 - r01) * f
     elif k == 1:
-        x = 0.5 * np.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0))
-        s = 0.25 / x
-        w = (R[2, 1] - R[1, 2]) * s
-        v = np.array([x, (R[0, 1] + R[1, 0]) * s, (R[0, 2] + R[2, 0]) * s])
+        vx = 0.5 * math.sqrt(max(1.0 + r00 - r11 - r22, 0.0))
+        f = 0.25 / vx
+        w, vy, vz = (r21 - r12) * f, (r01 + r10) * f, (r02 + r20) * f
     elif k == 2:
-        y = 0.5 * np.sqrt(max(1.0 - R[0, 0] + R[1, 1] - R[2, 2], 0.0))
-        s = 0.25 / y
-        w = (R[0, 2] - R[2, 0]) * s
-        v = np.array([(R[0, 1] + R[1, 0]) * s, y, (R[1, 2] + R[2, 1]) * s])
+        vy = 0.5 * math.sqrt(max(1.0 - r00 + r11 - r22, 0.0))
+        f = 0.25 / vy
+        w, vx, vz = (r02 - r20) * f, (r01 + r10) * f, (r12 + r21) * f
     else:
-        z = 0.5 * np.sqrt(max(1.0 - R[0, 0] - R[1, 1] + R[2, 2], 0.0))
-        s = 0.25 / z
-        w = (R[1, 0] - R[0, 1]) * s
-        v = np.array([(R[0, 2] + R[2, 0]) * s, (R[1, 2] + R[2, 1]) * s, z])
+        vz = 0.5 * math.sqrt(max(1.0 - r00 - r11 + r22, 0.0))
+        f = 0.25 / vz
+        w, vx, vy = (r10 - r01) * f, (r02 + r20) * f, (r12 + r21) * f
     # q and -q are the same rotation; w >= 0 picks the angle in [0, pi].
     if w < 0.0:
-        w, v = -w, -v
-    v_norm = float(np.linalg.norm(v))
+        w, vx, vy, vz = -w, -vx, -vy, -vz
+    v_norm = math.sqrt(vx * vx + vy * vy + vz * vz)
     if v_norm < _SMALL_VECTOR_NORM:
         # angle / |v| = 2 atan2(|v|, w) / |v| -> 2 / w, with relative error |v|^2 / 3.
-        return (2.0 / w) * v
-    # atan2 of the unnormalised quaternion is scale-free, so a slightly non-orthonormal
-    # R still yields the right angle.
-    angle = 2.0 * np.arctan2(v_norm, w)
-    return (angle / v_norm) * v
+        scale = 2.0 / w
+    else:
+        # atan2 of the unnormalised quaternion is scale-free, so a slightly non-orthonormal
+        # R still yields the right angle.
+        scale = 2.0 * math.atan2(v_norm, w) / v_norm
+    return np.array([scale * vx, scale * vy, scale * vz])
 
 
 def operational_bias(
@@ -296,14 +310,19 @@ def force_pi_step(
     limit: ArrayLike,
     *,
     in_contact: bool,
+    validate: bool = True,
 ) -> FloatArray:
     """Advances the force-error integral by one step, with anti-windup and contact reset.
 
     Returns ``clip(integral + error * dt, -limit, limit)`` elementwise, or zeros when not
     ``in_contact`` (so a new contact starts without stale wind-up). ``limit`` is a scalar
     or one bound per entry, in the units of the integral (e.g. N s); it may be inf.
-    The input array is not modified.
+    The input array is not modified. ``validate=False`` skips the argument checks.
     """
+    if not validate:
+        if not in_contact:
+            return np.zeros_like(integral)
+        return np.clip(integral + error * dt, -limit, limit)
     integral = np.asarray(integral, dtype=np.float64)
     error = _as_float_array("error", error, integral.shape)
     limit = np.asarray(limit, dtype=np.float64)
@@ -320,19 +339,28 @@ def force_pi_step(
     return np.clip(integral + error * dt, -limit, limit)
 
 
-def saturate(tau: ArrayLike, limit: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]:
+def saturate(
+    tau: ArrayLike, limit: ArrayLike, *, validate: bool = True
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Clips ``tau`` elementwise to ``[-limit, limit]``; returns ``(tau_sat, saturated)``.
 
     A non-finite entry of ``tau`` becomes 0 and is flagged saturated, so one NaN from an
     upstream computation cannot reach the actuators. ``limit`` is a scalar or one
-    non-negative bound per entry (inf means unlimited).
+    non-negative bound per entry (inf means unlimited). ``validate=False`` skips the
+    checks on ``limit`` (a caller that validated it once).
     """
     tau = np.asarray(tau, dtype=np.float64)
-    limit = np.asarray(limit, dtype=np.float64)
-    if limit.shape not in ((), tau.shape):
-        raise ValueError(f"limit must be a scalar or have shape {tau.shape}, got {limit.shape}")
-    if not np.all(limit >= 0.0):
-        raise ValueError(f"limit must be non-negative, got {limit}")
+    if validate:
+        limit = np.asarray(limit, dtype=np.float64)
+        if limit.shape not in ((), tau.shape):
+            raise ValueError(
+                f"limit must be a scalar or have shape {tau.shape}, got {limit.shape}"
+            )
+        if not np.all(limit >= 0.0):
+            raise ValueError(f"limit must be non-negative, got {limit}")
+    if math.isfinite(tau.sum()):
+        saturated = np.abs(tau) > limit
+        return np.clip(tau, -limit, limit), saturated
     finite = np.isfinite(tau)
     tau_finite = np.where(finite, tau, 0.0)
     tau_sat = np.clip(tau_finite, -limit, limit)

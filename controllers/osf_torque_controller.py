@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
@@ -186,9 +187,15 @@ class OsfTorqueController(LeafSystem):
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self.DeclareStateOutputPort("osf_tick", self._tick_index)
         self.DeclareStateOutputPort("full_torque", self._gamma_index)
-        self._task_slices = TaskReference.slices()
-        self._posture_slices = PostureReference.slices()
-        self._tick_slices = OsfTick.slices()
+        # Hot-path constants: named slices, fixed arrays and scratch, made once.
+        self._ref = SimpleNamespace(**TaskReference.slices())
+        self._post = SimpleNamespace(**PostureReference.slices())
+        self._origin = np.zeros(3)
+        self._eye3 = np.eye(3)
+        self._zero6 = np.zeros(6)
+        self._zero1 = np.zeros(1)
+        self._R6 = np.zeros((6, 6))
+        self._translational = np.array([False] * 3 + [True] * 3)
         g = self._gains
         self._kp_wrench = np.array([g.kp_moment] * 3 + [g.kp_force] * 3)
         self._ki_wrench = np.array([g.ki_moment] * 3 + [g.ki_force] * 3)
@@ -228,15 +235,16 @@ class OsfTorqueController(LeafSystem):
         context.SetDiscreteState(self._integral_index, np.asarray(value, float))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        # One tick at 1 kHz: this is the hot path, so slices, gains and constant arrays are
+        # precomputed in the constructor, and the osf helpers run without their checks
+        # (their inputs come from Drake and from validated configuration).
         g = self._gains
         n = NUM_JOINTS
         x = self._state_port.Eval(context)
         wrench_W = self._wrench_port.Eval(context)
         ref = self._task_port.Eval(context)
-        nonfinite = not (
-            np.all(np.isfinite(x)) and np.all(np.isfinite(wrench_W)) and np.all(np.isfinite(ref))
-        )
-        if nonfinite:
+        # A sum is finite only if every term is (an overflow to inf errs on the safe side).
+        if not math.isfinite(x.sum() + wrench_W.sum() + ref.sum()):
             # Never pass NaN on: hold zero arm torque (the brakes of a real arm would do
             # better), keep the last tick, and say so.
             diag = np.zeros(len(DIAGNOSTICS))
@@ -250,10 +258,10 @@ class OsfTorqueController(LeafSystem):
         plant.SetPositionsAndVelocities(ctx, x)
         M = plant.CalcMassMatrix(ctx)
         J = plant.CalcJacobianSpatialVelocity(
-            ctx, JacobianWrtVariable.kV, self._tool, np.zeros(3), self._world, self._world
+            ctx, JacobianWrtVariable.kV, self._tool, self._origin, self._world, self._world
         )
         Jdot_v = plant.CalcBiasSpatialAcceleration(
-            ctx, JacobianWrtVariable.kV, self._tool, np.zeros(3), self._world, self._world
+            ctx, JacobianWrtVariable.kV, self._tool, self._origin, self._world, self._world
         ).get_coeffs()
         # Coriolis/centrifugal plus the model's viscous joint damping (B G^2): both are part
         # of the arm's model, and an uncompensated drag on the wrist tilts the pad.
@@ -265,64 +273,68 @@ class OsfTorqueController(LeafSystem):
         V_WT = J @ v
         j = self._joints
         J_j = J[:, j]
-        terms = osf.osf_terms(M[j, j], J_j, eig_floor=g.eig_floor)
+        terms = osf.osf_terms(M[j, j], J_j, eig_floor=g.eig_floor, validate=False)
 
-        s = self._task_slices
-        p_WD = ref[s["p_WD"]]
-        R_WD = ref[s["R_WD"]].reshape(3, 3)
-        V_WD = ref[s["V_WD"]]
-        A_WD = ref[s["A_WD"]]
-        wrench_d_F = ref[s["wrench_d_F"]]
-        mask = ref[s["motion_mask_F"]]
-        R_WF = R_WT if ref[s["task_frame_is_tool"]][0] > 0.5 else np.eye(3)
-        Omega, Omegabar = osf.selection_matrices(R_WF, mask)
+        s = self._ref
+        R_WD = ref[s.R_WD].reshape(3, 3)
+        wrench_d_F = ref[s.wrench_d_F]
+        mask = ref[s.motion_mask_F]
+        in_tool_frame = ref[s.task_frame_is_tool][0] > 0.5
+        R_WF = R_WT if in_tool_frame else self._eye3
+        Omega, Omegabar = osf.selection_matrices(R_WF, mask, validate=False)
 
         # Motion PD (eq. 7), unit mass, world frame.
-        e_p = ref[s["position_mask_W"]] * (p_WT - p_WD)
+        e_p = ref[s.position_mask_W] * (p_WT - ref[s.p_WD])
         e_R = osf.orientation_error(R_WT, R_WD)
         e = np.concatenate([e_R, e_p])
-        F_motion = A_WD - g.kv * (V_WT - V_WD) - g.kp * e
+        F_motion = ref[s.A_WD] - g.kv * (V_WT - ref[s.V_WD]) - g.kp * e
 
-        # Force PI (eq. 8) in the task frame, with damping and anti-windup.
-        def to_F(w):
-            return np.concatenate([R_WF.T @ w[:3], R_WF.T @ w[3:]])
-
-        def to_W(w):
-            return np.concatenate([R_WF @ w[:3], R_WF @ w[3:]])
-
+        # Force PI (eq. 8) in the task frame F, with damping and anti-windup. R6_WF maps a
+        # [rot; trans] 6-vector from F to W.
         force_axes = mask < 0.5
-        wrench_F = to_F(wrench_W)
-        V_F = to_F(V_WT)
-        error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
-        translational = force_axes.copy()
-        translational[:3] = False
-        contact_force = float(np.linalg.norm(wrench_F[translational]))
-        was_in_contact = context.get_discrete_state(self._contact_index).get_value()[0] > 0.5
-        if not translational.any():
-            in_contact = True
-        elif was_in_contact:
-            in_contact = contact_force >= g.contact_off_N
-        else:
-            in_contact = contact_force >= g.contact_on_N
+        translational = force_axes & self._translational
         integral = context.get_discrete_state(self._integral_index).get_value()
-        integral = osf.force_pi_step(
-            integral, error_F, g.period_s, self._integral_limit, in_contact=in_contact
-        )
-        if in_contact:
-            F_force_F = -self._kp_wrench * error_F - self._ki_wrench * integral
-            F_force_F -= self._kv_wrench * V_F
-            F_force = to_W(np.where(force_axes, F_force_F, 0.0))
-            F_desired = Omegabar @ to_W(wrench_d_F)
-        else:
-            # Approach: force axes track a bounded speed along the desired force; moment axes
-            # hold the reference orientation, which is all an unknown surface allows.
-            v_approach_F = np.zeros(6)
-            v_approach_F[3:] = g.approach_speed_mps * np.sign(wrench_d_F[3:])
-            rot_axes = force_axes & ~translational
-            F_force_F = np.where(translational, -self._kv_wrench * (V_F - v_approach_F), 0.0)
-            F_force_F += np.where(rot_axes, to_F(F_motion), 0.0)
-            F_force = to_W(F_force_F)
-            F_desired = np.zeros(6)
+        error_F = self._zero6
+        in_contact = True
+        F_force = self._zero6
+        F_desired = self._zero6
+        if force_axes.any():
+            R6_WF = self._R6
+            R6_WF[:3, :3] = R_WF
+            R6_WF[3:, 3:] = R_WF
+            wrench_F = R6_WF.T @ wrench_W
+            V_F = R6_WF.T @ V_WT
+            error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
+            if translational.any():
+                f = wrench_F[translational]
+                contact_force = math.sqrt(float(f @ f))
+                was_in_contact = (
+                    context.get_discrete_state(self._contact_index).get_value()[0] > 0.5
+                )
+                threshold = g.contact_off_N if was_in_contact else g.contact_on_N
+                in_contact = contact_force >= threshold
+            integral = osf.force_pi_step(
+                integral,
+                error_F,
+                g.period_s,
+                self._integral_limit,
+                in_contact=in_contact,
+                validate=False,
+            )
+            if in_contact:
+                F_force_F = -self._kp_wrench * error_F - self._ki_wrench * integral
+                F_force_F -= self._kv_wrench * V_F
+                F_force = R6_WF @ np.where(force_axes, F_force_F, 0.0)
+                F_desired = Omegabar @ (R6_WF @ wrench_d_F)
+            else:
+                # Approach: force axes track a bounded speed along the desired force; moment
+                # axes hold the reference orientation, all an unknown surface allows.
+                v_approach_F = np.zeros(6)
+                v_approach_F[3:] = g.approach_speed_mps * np.sign(wrench_d_F[3:])
+                rot_axes = force_axes & ~translational
+                F_force_F = np.where(translational, -self._kv_wrench * (V_F - v_approach_F), 0.0)
+                F_force_F += np.where(rot_axes, R6_WF.T @ F_motion, 0.0)
+                F_force = R6_WF @ F_force_F
 
         mu = osf.operational_bias(terms.Jbar, b[j], terms.Lambda, Jdot_v)
         p = osf.operational_gravity(terms.Jbar, grav[j])
@@ -332,16 +344,16 @@ class OsfTorqueController(LeafSystem):
         # the task part of it), posture stiffness and damping, on the arm joints only.
         if self._posture_port.HasValue(context):
             post = self._posture_port.Eval(context)
-            ps = self._posture_slices
-            Gamma0 = -g.null_stiffness * post[ps["k"]] * (q - post[ps["q_d"]])
-            Gamma0 -= g.null_damping * (v - post[ps["v_d"]])
+            ps = self._post
+            Gamma0 = -g.null_stiffness * post[ps.k] * (q - post[ps.q_d])
+            Gamma0 -= g.null_damping * (v - post[ps.v_d])
         else:
             Gamma0 = -g.null_damping * v
         Gamma0 += grav
         Gamma0[:NUM_BASE] = 0.0
         Gamma = np.zeros(n)
         Gamma[j] = osf.torque_command(J_j, F, terms.N, Gamma0[j])
-        tau, saturated = osf.saturate(Gamma[NUM_BASE:], self._effort_limits)
+        tau, saturated = osf.saturate(Gamma[NUM_BASE:], self._effort_limits, validate=False)
         # Jbar and N over all 9 joints for the tick; a locked base gets no share of either.
         if self._base_locked:
             Jbar = np.zeros((n, 6))
@@ -357,8 +369,8 @@ class OsfTorqueController(LeafSystem):
                 e_R,
                 error_F,
                 [1.0 if in_contact else 0.0, terms.eigenvalues[0], 1.0 if terms.floored else 0.0],
-                saturated.astype(float),
-                [0.0],
+                saturated,
+                self._zero1,
             ]
         )
         tick = np.concatenate(
