@@ -48,6 +48,10 @@ force_stationary:
   q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   move_base: false
+  gains:
+    # The flat table is the stiffest contact here (~4e4 N/m): twice the default force-axis
+    # damping keeps the 5 N setpoint steps from ringing (the default rings at ~15 Hz).
+    kv_force: 80.0
   task:
     # 1 cm above the table: the pad approaches, touches, then tracks the square wave.
     p0_W: [0.0, -0.25, 0.63]
@@ -74,6 +78,10 @@ force_moving:
   duration_s: 32.0
   q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
+  gains:
+    # The flat table is the stiffest contact here (~4e4 N/m): twice the default force-axis
+    # damping keeps the 5 N setpoint steps from ringing (the default rings at ~15 Hz).
+    kv_force: 80.0
   task:
     p0_W: [0.0, -0.25, 0.63]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
