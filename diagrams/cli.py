@@ -1,7 +1,9 @@
 """``mobile-osf``: the command line. Each subcommand is a keyword-only function that tests (and
 other programs) can call; :func:`main` only parses arguments and maps errors to exit codes.
 
-Exit codes: 0 done; 1 a simulation stopped early (non-finite state); 2 bad input (unknown
+Exit codes: 0 done (``bench`` too when targets are missed: they are reported, not enforced);
+1 a simulation stopped early (non-finite state) or a benchmark measurement failed; 2 bad
+input (unknown
 scenario, bad ``--set``, out-of-range value, missing file) or a usage error. Bad input is
 reported as one line ``mobile-osf: error: <message>`` on stderr, and nothing is written.
 """
@@ -272,6 +274,40 @@ def reproduce(
     return 0
 
 
+def bench(
+    *,
+    out_dir: str | Path = "out",
+    quick: bool = False,
+    only: Sequence[str] = (),
+    quiet: bool = False,
+) -> int:
+    """``mobile-osf bench``: speed of each scenario and cost of each system, printed and
+    written to ``out_dir/bench.json``; ``quick`` is the short CI run."""
+    from diagrams.bench import (
+        DEFAULT_SETTINGS,
+        QUICK_SETTINGS,
+        BenchError,
+        format_report,
+        run_bench,
+    )
+
+    with _checking_input():
+        names = list(dict.fromkeys(only)) if only else scenario_names()
+        for n in names:
+            build_scenario(n)
+        if Path(out_dir).exists() and not Path(out_dir).is_dir():
+            raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
+    settings = QUICK_SETTINGS if quick else DEFAULT_SETTINGS
+    try:
+        result = run_bench(names=names, settings=settings, out_dir=out_dir, progress=not quiet)
+    except BenchError as e:
+        print(f"{PROG}: bench: {_one_line(str(e))}", file=sys.stderr)
+        return 1
+    print(format_report(result))
+    print(f"results: {Path(out_dir) / 'bench.json'}")
+    return 0
+
+
 def _port(text: str) -> int:
     value = int(text)
     if not 0 <= value <= 65535:
@@ -395,6 +431,28 @@ def make_parser() -> argparse.ArgumentParser:
         help="run only this scenario (repeatable)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    p = commands.add_parser(
+        "bench",
+        help="measure simulation speed and each system's cost; write DIR/bench.json",
+        description="Times each scenario (real-time factor; full diagram over the plant "
+        "alone; peak RSS) and each system's update callback against the Drake calls it "
+        "cannot avoid, prints a table with the targets (PASS/MISS, not enforced) and writes "
+        "DIR/bench.json. The default run is the figure to quote.",
+    )
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument(
+        "--quick", action="store_true", help="a short span, for CI and tests (not to quote)"
+    )
+    p.add_argument(
+        "--only",
+        action="extend",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help="measure only these scenarios (repeatable)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
 
@@ -431,6 +489,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 only=args.only,
                 quiet=args.quiet,
             )
+        if args.command == "bench":
+            return bench(out_dir=args.out, quick=args.quick, only=args.only, quiet=args.quiet)
     except (InputError, ScenarioError) as e:
         print(f"{PROG}: error: {_one_line(str(e))}", file=sys.stderr)
         return 2

@@ -44,7 +44,24 @@ def _configure_base_actuators(
         actuator.set_controller_gains(PdControllerGains(p=0.0, d=kd))
 
 
-def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
+def _configure_arm_actuators(
+    plant: MultibodyPlant, arm: models.ModelInstanceIndex, gains: tuple[float, float]
+) -> None:
+    """Gives every arm actuator the plant's implicit PD (kp N m/rad, kd N m s/rad); must
+    precede Finalize."""
+    kp, kd = (float(g) for g in gains)
+    if not (np.isfinite(kp) and np.isfinite(kd) and kp >= 0 and kd >= 0):
+        raise ValueError(f"arm_pd_gains must be two finite numbers >= 0, got {gains!r}")
+    for index in plant.GetJointActuatorIndices(arm):
+        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
+
+
+def make_station(
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    *,
+    arm_pd_gains: tuple[float, float] | None = None,
+) -> Diagram:
     """The simulated robot and scene as a Diagram named ``station``.
 
     Exported ports: inputs ``arm_torque`` (6, N m) and ``base_desired_state``
@@ -52,6 +69,11 @@ def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
     outputs ``state`` (18, [q; v]), ``reaction_forces``, ``contact_results`` and
     ``body_poses``. With a Meshcat, the illustration geometry, the collision geometry
     (hidden by default) and contact forces are drawn.
+
+    ``arm_pd_gains`` (kp, kd) makes the arm actuators PD-controlled by the plant itself
+    (implicit, as the base's) and exports their ``arm_desired_state`` input ([q1..q6;
+    v1..v6]); ``arm_torque`` is then a feed-forward added to the PD. Without it (the
+    default) the arm takes torque only. The benchmark uses it to run the plant alone.
     """
     validate_scenario(scenario)
     builder = DiagramBuilder()
@@ -60,11 +82,15 @@ def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
     robot = models.add_mobile_puma(plant, parser)
     parser.AddModels(url=models.SCENES[scenario.scene])
     _configure_base_actuators(plant, robot.base, scenario)
+    if arm_pd_gains is not None:
+        _configure_arm_actuators(plant, robot.arm, arm_pd_gains)
     plant.Finalize()
     plant.SetDefaultPositions(np.asarray(scenario.q0))
 
     builder.ExportInput(plant.get_actuation_input_port(robot.arm), "arm_torque")
     builder.ExportInput(plant.get_desired_state_input_port(robot.base), "base_desired_state")
+    if arm_pd_gains is not None:
+        builder.ExportInput(plant.get_desired_state_input_port(robot.arm), "arm_desired_state")
     builder.ExportOutput(plant.get_state_output_port(), "state")
     builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
@@ -152,3 +178,19 @@ def tool_pose(plant: MultibodyPlant, context: Context) -> RigidTransform:
     return plant.CalcRelativeTransform(
         context, plant.world_frame(), plant.GetFrameByName("tool_tip")
     )
+
+
+def contact_summary(plant: MultibodyPlant, plant_context: Context) -> tuple[float, int, int]:
+    """(|net contact force| N, hydroelastic faces, contacts) from the plant's contact
+    results (hydroelastic plus point-pair fallback)."""
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    force = np.zeros(3)
+    faces = 0
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        force += info.F_Ac_W().translational()
+        faces += info.contact_surface().num_faces()
+    for i in range(results.num_point_pair_contacts()):
+        force += results.point_pair_contact_info(i).contact_force()
+    contacts = results.num_hydroelastic_contacts() + results.num_point_pair_contacts()
+    return float(np.linalg.norm(force)), faces, contacts

@@ -14,7 +14,13 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from diagrams.ik import solve_tool_pose
 from diagrams.scenario import Scenario
-from diagrams.station import make_controller_plant, make_station, station_plant, tool_pose
+from diagrams.station import (
+    contact_summary,
+    make_controller_plant,
+    make_station,
+    station_plant,
+    tool_pose,
+)
 from models import NUM_JOINTS
 
 
@@ -103,19 +109,11 @@ def run_station_demo(
     station = diagram.GetSubsystemByName("station")
     plant = station_plant(station)
     plant_context = plant.GetMyContextFromRoot(simulator.get_context())
-    results = plant.get_contact_results_output_port().Eval(plant_context)
-    force = np.zeros(3)
-    faces = 0
-    for i in range(results.num_hydroelastic_contacts()):
-        info = results.hydroelastic_contact_info(i)
-        force += info.F_Ac_W().translational()
-        faces += info.contact_surface().num_faces()
-    for i in range(results.num_point_pair_contacts()):
-        force += results.point_pair_contact_info(i).contact_force()
+    force, faces, _ = contact_summary(plant, plant_context)
     return StationSummary(
         duration_s=duration_s,
         wall_s=wall,
         tool_position_W=tool_pose(plant, plant_context).translation(),
-        contact_force_N=float(np.linalg.norm(force)),
+        contact_force_N=force,
         num_contact_faces=faces,
     )

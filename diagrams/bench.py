@@ -1,0 +1,592 @@
+"""``mobile-osf bench``: how fast the experiments run and what our systems cost on top of
+Drake, measured as ratios within one run so that a busy machine does not change the verdict.
+
+Per scenario, in a fresh process (so its peak RSS is its own):
+
+- ``realtime_factor``: simulated seconds per wall second of the full diagram over a fixed
+  span after a warm-up (past first contact), Meshcat off.
+- ``diagram_over_plant``: wall time of the full diagram over the wall time of the same
+  station alone (the arm held by the plant's own implicit PD at the diagram's state, fed
+  the torque the OSF was applying, the base fed the servo's last desired state, so the same
+  contact is pressed), over the same span, back to back; the median over ``repeats`` pairs.
+- ``contact_force_N``: the contact force at the end of both runs, to show the contact was
+  reproduced.
+
+Per system, on a standalone context copied from the diagram at the end of the warm-up:
+``tick_us`` (median, p95) of the update callback the system registered, ``floor_us`` the
+Drake calls it cannot avoid (see :data:`FLOOR_CONTAINS`), and ``tick_over_floor``.
+"""
+
+import argparse
+import ast
+import inspect
+import json
+import math
+import os
+import platform
+import resource
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, replace
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, LeafSystem, PortDataType
+
+from diagrams.experiment import Experiment, initialize_context, make_experiment
+from diagrams.run import build_scenario, scenario_names
+from diagrams.station import contact_summary, make_controller_plant, make_station, station_plant
+from models import NUM_JOINTS
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(kw_only=True)
+class BenchSettings:
+    """How long and how often the benchmark measures."""
+
+    # Simulated time run before any timing, s, > 0: past first contact in the force and
+    # polishing scenarios (0.4-1.2 s), so the timed span is in contact.
+    warm_s: float = 2.0
+    # Simulated span timed after the warm-up, s, > 0.
+    span_s: float = 3.0
+    # Diagram/plant pairs timed back to back, >= 1; ratios are their median.
+    repeats: int = 3
+    # Timed calls per update callback and per floor, >= 1.
+    ticks: int = 2000
+    # True for the short CI run (its figures are not the ones to quote).
+    quick: bool = False
+
+    def validate(self) -> "BenchSettings":
+        """Raises ValueError naming the first field out of range; returns self."""
+        for name in ("warm_s", "span_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"bench {name} must be > 0 s, got {value!r}")
+        for name in ("repeats", "ticks"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"bench {name} must be an integer >= 1, got {value!r}")
+        return self
+
+
+DEFAULT_SETTINGS = BenchSettings()
+QUICK_SETTINGS = BenchSettings(warm_s=1.5, span_s=0.3, repeats=1, ticks=200, quick=True)
+
+# The plant's implicit PD on the arm in the plant-alone run: kp N m/rad, kd N m s/rad. Stiff
+# enough that the fed-forward torque's mismatch with a static hold (it was a dynamic torque)
+# moves a joint by well under a milliradian, so the tool stays pressed where it was.
+PLANT_ALONE_ARM_PD = (2000.0, 100.0)
+
+# Untimed calls before each timed series (first-call allocations, branch warm-up).
+WARMUP_CALLS = 50
+
+# The systems timed: class name -> subsystem name in the experiment's diagram.
+SYSTEMS = {
+    "OsfTorqueController": "osf_torque_controller",
+    "NullSpaceVelocityController": "null_space_velocity_controller",
+    "BaseVelocityServo": "base_velocity_servo",
+    "ForceSensor": "force_sensor",
+}
+
+# The system ticks reported at top level come from this scenario when it is run (the
+# headline one: 9-joint OSF, base moving, in contact), else from the first scenario run.
+TICK_SCENARIO = "polish_moving"
+
+OSF_FLOOR_CALLS = (
+    "CalcMassMatrix",
+    "CalcJacobianSpatialVelocity",
+    "CalcBiasSpatialAcceleration",
+    "CalcBiasTerm",
+    "CalcGravityGeneralizedForces",
+    "CalcRelativeTransform",
+)
+
+FLOOR_CONTAINS = {
+    "OsfTorqueController": "on the controller plant: SetPositionsAndVelocities + CalcMassMatrix "
+    "+ CalcJacobianSpatialVelocity(kV, tool_tip, world) + CalcBiasSpatialAcceleration + "
+    "CalcBiasTerm + CalcGravityGeneralizedForces + CalcRelativeTransform(world, tool_tip), "
+    "each call timed alone after a fresh SetPositionsAndVelocities (no cache reuse); "
+    "the medians summed",
+    "NullSpaceVelocityController": "Eval of its 4 input ports (state, task_reference, "
+    "posture_reference, osf_tick)",
+    "BaseVelocityServo": "Eval of its input port (velocity_command)",
+    "ForceSensor": "Eval of its 2 abstract input ports (reaction_forces, body_poses)",
+}
+
+
+@dataclass(frozen=True)
+class Target:
+    """A figure the issue sets a bound on; ``key`` "*" means every scenario."""
+
+    figure: str
+    key: str
+    op: str
+    limit: float
+
+    def holds(self, value: float) -> bool:
+        ops = {"<=": value <= self.limit, ">=": value >= self.limit, "<": value < self.limit}
+        return ops[self.op]
+
+
+TARGETS = (
+    Target("tick_over_floor", "OsfTorqueController", "<=", 2.5),
+    Target("diagram_over_plant", "*", "<=", 1.3),
+    Target("realtime_factor", "polish_moving", ">=", 1.5),
+    Target("realtime_factor", "free_motion_low", ">=", 5.0),
+    Target("peak_rss_mib", "*", "<", 1024.0),
+)
+
+
+class BenchError(RuntimeError):
+    """A scenario's measurement failed (its process exited with an error)."""
+
+
+def update_callback(system: LeafSystem) -> Callable:
+    """The bound method ``system`` registered with DeclarePeriodicDiscreteUpdateEvent, found
+    in its class's source (``update=self._name``), so a renamed callback is still found."""
+    source = textwrap.dedent(inspect.getsource(type(system)))
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)):
+            continue
+        if node.func.attr != "DeclarePeriodicDiscreteUpdateEvent":
+            continue
+        for keyword in node.keywords:
+            value = keyword.value
+            if keyword.arg == "update" and isinstance(value, ast.Attribute):
+                return getattr(system, value.attr)
+    raise BenchError(f"no periodic discrete update callback found in {type(system).__name__}")
+
+
+def _time_calls(call: Callable[[], object], n: int, before: Callable[[], object] | None = None):
+    """Wall time of each of ``n`` calls, µs; ``before`` runs untimed ahead of each call."""
+    for _ in range(min(WARMUP_CALLS, n)):
+        if before is not None:
+            before()
+        call()
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        if before is not None:
+            before()
+        t0 = clock()
+        call()
+        out[k] = clock() - t0
+    return out * 1e-3
+
+
+def _stats(samples_us: np.ndarray) -> dict[str, float]:
+    return {"median": float(np.median(samples_us)), "p95": float(np.percentile(samples_us, 95))}
+
+
+def standalone_context(system: LeafSystem, sub_context: Context) -> Context:
+    """A root context of ``system`` with the time, state and parameters of its context in a
+    diagram and every input port fixed to the value it evaluates to there."""
+    context = system.CreateDefaultContext()
+    context.SetTimeStateAndParametersFrom(sub_context)
+    for i in range(system.num_input_ports()):
+        port = system.get_input_port(i)
+        if not port.HasValue(sub_context):
+            continue
+        if port.get_data_type() == PortDataType.kVectorValued:
+            port.FixValue(context, port.Eval(sub_context).copy())
+        else:
+            port.FixValue(context, port.EvalAbstract(sub_context))
+    return context
+
+
+def _inputs_floor(system: LeafSystem, context: Context, n: int) -> np.ndarray:
+    """Time to Eval every fixed input port once, as the callback must, µs per call."""
+    ports = [
+        system.get_input_port(i)
+        for i in range(system.num_input_ports())
+        if system.get_input_port(i).HasValue(context)
+    ]
+
+    def evaluate():
+        for port in ports:
+            port.Eval(context)
+
+    return _time_calls(evaluate, n)
+
+
+def _osf_floor(experiment: Experiment, x: np.ndarray, n: int) -> dict[str, float]:
+    """The Drake calls of the OSF tick on its controller plant at state ``x``: each call's
+    median after a fresh SetPositionsAndVelocities, the state set itself, their sum
+    (``total``) and, for comparison, the tick's own sequence (one set, then all six calls
+    sharing the plant's cache: ``sequence``)."""
+    model = make_controller_plant(experiment.scenario)
+    plant, ctx = model.plant, model.context.Clone()
+    W, T, origin = plant.world_frame(), model.tool_tip, np.zeros(3)
+    kV = JacobianWrtVariable.kV
+    calls = {
+        "CalcMassMatrix": lambda: plant.CalcMassMatrix(ctx),
+        "CalcJacobianSpatialVelocity": lambda: plant.CalcJacobianSpatialVelocity(
+            ctx, kV, T, origin, W, W
+        ),
+        "CalcBiasSpatialAcceleration": lambda: plant.CalcBiasSpatialAcceleration(
+            ctx, kV, T, origin, W, W
+        ),
+        "CalcBiasTerm": lambda: plant.CalcBiasTerm(ctx),
+        "CalcGravityGeneralizedForces": lambda: plant.CalcGravityGeneralizedForces(ctx),
+        "CalcRelativeTransform": lambda: plant.CalcRelativeTransform(ctx, W, T),
+    }
+    assert tuple(calls) == OSF_FLOOR_CALLS
+
+    def set_state():
+        plant.SetPositionsAndVelocities(ctx, x)
+
+    out = {"SetPositionsAndVelocities": float(np.median(_time_calls(set_state, n)))}
+    for name, call in calls.items():
+        out[name] = float(np.median(_time_calls(call, n, before=set_state)))
+    out["total"] = float(sum(out.values()))
+
+    def sequence():
+        set_state()
+        for call in calls.values():
+            call()
+
+    out["sequence"] = float(np.median(_time_calls(sequence, n)))
+    return out
+
+
+def measure_ticks(experiment: Experiment, root_context: Context, n: int) -> dict:
+    """``tick_us``, ``floor_us`` and the OSF's floor breakdown at ``root_context``."""
+    diagram = experiment.diagram
+    ticks, floors = {}, {}
+    osf_detail = None
+    for label, subsystem in SYSTEMS.items():
+        system = diagram.GetSubsystemByName(subsystem)
+        sub_context = system.GetMyContextFromRoot(root_context)
+        context = standalone_context(system, sub_context)
+        discrete_state = system.AllocateDiscreteVariables()
+        callback = update_callback(system)
+        ticks[label] = _stats(
+            _time_calls(lambda c=callback, x=context, d=discrete_state: c(x, d), n)
+        )
+        if label == "OsfTorqueController":
+            x = system.GetInputPort("state").Eval(context)
+            osf_detail = _osf_floor(experiment, x, n)
+            floors[label] = osf_detail["total"]
+        else:
+            floors[label] = float(np.median(_inputs_floor(system, context, n)))
+    return {"tick_us": ticks, "floor_us": floors, "osf_floor_detail_us": osf_detail}
+
+
+def _plant_alone_start(experiment: Experiment, root_context: Context):
+    """The station alone (arm on the plant's PD) and a context at the diagram's state in
+    ``root_context``, its inputs fixed to what the controllers were applying."""
+    diagram = experiment.diagram
+    station = make_station(experiment.scenario, arm_pd_gains=PLANT_ALONE_ARM_PD)
+    context = station.CreateDefaultContext()
+    # Time and [q; v] only: geometry ids differ between the two stations, so the plant's
+    # sampled outputs and SceneGraph's state cannot be copied (they are recomputed at the
+    # first step).
+    plant = experiment.plant
+    x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root_context))
+    context.SetTime(root_context.get_time())
+    alone = station_plant(station)
+    alone.SetPositionsAndVelocities(alone.GetMyMutableContextFromRoot(context), x)
+    torque = diagram.GetSubsystemByName(SYSTEMS["OsfTorqueController"])
+    servo = diagram.GetSubsystemByName(SYSTEMS["BaseVelocityServo"])
+    tau = torque.GetOutputPort("arm_torque").Eval(torque.GetMyContextFromRoot(root_context))
+    base = servo.GetOutputPort("desired_state").Eval(servo.GetMyContextFromRoot(root_context))
+    arm_desired = np.concatenate([x[NUM_JOINTS - len(tau) : NUM_JOINTS], np.zeros(len(tau))])
+    station.GetInputPort("arm_torque").FixValue(context, tau.copy())
+    station.GetInputPort("base_desired_state").FixValue(context, base.copy())
+    station.GetInputPort("arm_desired_state").FixValue(context, arm_desired)
+    return station, context
+
+
+def _timed_advance(simulator: Simulator, until_s: float) -> float:
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(until_s)
+    return time.perf_counter() - start
+
+
+def measure_scenario(name: str, settings: BenchSettings) -> dict:
+    """Every per-scenario figure for ``name``, in this process."""
+    settings.validate()
+    experiment = make_experiment(build_scenario(name))
+    simulator = Simulator(experiment.diagram)
+    initialize_context(experiment, simulator.get_mutable_context())
+    simulator.Initialize()
+    simulator.AdvanceTo(settings.warm_s)
+    warm = simulator.get_context().Clone()
+    end_s = settings.warm_s + settings.span_s
+
+    station, station_start = _plant_alone_start(experiment, warm)
+    # One short untimed plant-alone run first, so both sides of the first pair are warm.
+    Simulator(station, station_start.Clone()).AdvanceTo(settings.warm_s + 0.02)
+
+    walls_d, walls_p, ratios = [], [], []
+    for _ in range(settings.repeats):
+        full = Simulator(experiment.diagram, warm.Clone())
+        walls_d.append(_timed_advance(full, end_s))
+        alone = Simulator(station, station_start.Clone())
+        walls_p.append(_timed_advance(alone, end_s))
+        ratios.append(walls_d[-1] / walls_p[-1])
+
+    plant = experiment.plant
+    force_0, faces_0, contacts_0 = contact_summary(plant, plant.GetMyContextFromRoot(warm))
+    force_d, faces_d, contacts_d = contact_summary(
+        plant, plant.GetMyContextFromRoot(full.get_context())
+    )
+    station_plant_ = station_plant(station)
+    force_p, faces_p, contacts_p = contact_summary(
+        station_plant_, station_plant_.GetMyContextFromRoot(alone.get_context())
+    )
+    ticks = measure_ticks(experiment, warm, settings.ticks)
+    # ru_maxrss is KiB on Linux, bytes on macOS.
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss_mib = rss / 2**20 if sys.platform == "darwin" else rss / 2**10
+    return {
+        "scenario": name,
+        "realtime_factor": settings.span_s / float(np.median(walls_d)),
+        "diagram_over_plant": float(np.median(ratios)),
+        "wall_s": {"diagram": walls_d, "plant": walls_p},
+        # At the end of both timed runs, and where both started (the diagram at warm_s).
+        "contact_force_N": {"start": force_0, "diagram": force_d, "plant": force_p},
+        "contact_faces": {"start": faces_0, "diagram": faces_d, "plant": faces_p},
+        "contacts": {"start": contacts_0, "diagram": contacts_d, "plant": contacts_p},
+        **ticks,
+        "peak_rss_mib": rss_mib,
+    }
+
+
+def _run_child(name: str, settings: BenchSettings) -> dict:
+    """``measure_scenario`` in a fresh interpreter: its peak RSS is this scenario's alone."""
+    command = [
+        sys.executable, "-m", "diagrams.bench", "--one", name, "--json",
+        "--warm", repr(settings.warm_s), "--span", repr(settings.span_s),
+        "--repeats", str(settings.repeats), "--ticks", str(settings.ticks),
+    ]  # fmt: skip
+    if settings.quick:
+        command.append("--quick")
+    result = subprocess.run(
+        command, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL
+    )
+    if result.returncode != 0:
+        tail = " | ".join(result.stderr.strip().splitlines()[-3:])
+        raise BenchError(f"{name}: measurement failed (exit {result.returncode}): {tail}")
+    return json.loads(result.stdout)
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    cpu = platform.processor()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [line for line in cpuinfo.read_text().splitlines() if line.startswith("model name")]
+        if names:
+            cpu = names[0].split(":", 1)[1].strip()
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    return {
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "cpus_usable": usable,
+        "python": platform.python_version(),
+        "drake": metadata.version("drake"),
+        "numpy": np.__version__,
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+
+
+def merge(records: Sequence[dict], settings: BenchSettings) -> dict:
+    """bench.json from the per-scenario records."""
+    names = [r["scenario"] for r in records]
+    tick_record = next((r for r in records if r["scenario"] == TICK_SCENARIO), records[0])
+    tick_us = tick_record["tick_us"]
+    floor_us = tick_record["floor_us"]
+    osf = tick_record["osf_floor_detail_us"]
+    result = {
+        "realtime_factor": {r["scenario"]: r["realtime_factor"] for r in records},
+        "diagram_over_plant": {r["scenario"]: r["diagram_over_plant"] for r in records},
+        "contact_force_N": {r["scenario"]: r["contact_force_N"] for r in records},
+        "tick_us": tick_us,
+        "floor_us": floor_us,
+        "tick_over_floor": {k: tick_us[k]["median"] / floor_us[k] for k in tick_us},
+        "peak_rss_mib": {r["scenario"]: r["peak_rss_mib"] for r in records},
+        "floor_contains": dict(FLOOR_CONTAINS),
+        # The OSF's floor call by call, and the ratio against the tick's own call sequence
+        # (one state set, shared cache): the stricter floor.
+        "osf_floor_detail_us": osf,
+        "osf_tick_over_sequence_floor": tick_us["OsfTorqueController"]["median"] / osf["sequence"],
+        "targets": [],
+        "settings": {
+            **asdict(settings),
+            "scenarios": names,
+            "tick_scenario": tick_record["scenario"],
+            "plant_alone_arm_pd_gains": list(PLANT_ALONE_ARM_PD),
+        },
+        "machine": machine(),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "by_scenario": {
+            r["scenario"]: {
+                k: r[k] for k in ("wall_s", "contact_faces", "contacts", "tick_us", "floor_us")
+            }
+            for r in records
+        },
+    }
+    for target in TARGETS:
+        values = result[target.figure]
+        keys = list(values) if target.key == "*" else [target.key]
+        for key in keys:
+            if key not in values:
+                continue
+            value = values[key]
+            result["targets"].append(
+                {
+                    "figure": target.figure,
+                    "key": key,
+                    "op": target.op,
+                    "limit": target.limit,
+                    "value": value,
+                    "pass": bool(target.holds(value)),
+                }
+            )
+    return result
+
+
+def _verdict(result: dict, figure: str, key: str) -> str:
+    for t in result["targets"]:
+        if t["figure"] == figure and t["key"] == key:
+            return f"{t['op']} {t['limit']:g} {'PASS' if t['pass'] else 'MISS'}"
+    return "-"
+
+
+def format_report(result: dict) -> str:
+    """The printed table: one row per scenario, one per system, targets with PASS/MISS."""
+    s = result["settings"]
+    m = result["machine"]
+    kind = "quick run (not the figure to quote)" if s["quick"] else "default run"
+    load = m["load_average"]
+    lines = [
+        f"mobile-osf bench: {kind}: warm-up {s['warm_s']:g} s, span {s['span_s']:g} s "
+        f"simulated, {s['repeats']} diagram/plant pair(s), {s['ticks']} calls per tick",
+        f"machine: {m['platform']}; {m['cpu']}; {m['cpu_count']} CPUs "
+        f"({m['cpus_usable']} usable); Python {m['python']}, drake {m['drake']}, "
+        f"numpy {m['numpy']}" + (f"; load {load[0]:.2f}" if load else ""),
+        f"date: {result['date']}",
+        "",
+        f"{'scenario':<18} {'RTF':>6}  {'target':<12} {'diag/plant':>10}  {'target':<13} "
+        f"{'contact N start > diag / plant':>30}  {'RSS MiB':>7}  {'target'}",
+    ]
+    for name in s["scenarios"]:
+        force = result["contact_force_N"][name]
+        lines.append(
+            f"{name:<18} {result['realtime_factor'][name]:>6.2f}  "
+            f"{_verdict(result, 'realtime_factor', name):<12} "
+            f"{result['diagram_over_plant'][name]:>10.2f}  "
+            f"{_verdict(result, 'diagram_over_plant', name):<13} "
+            f"{force['start']:>10.2f} > {force['diagram']:>6.2f} / {force['plant']:<8.2f}  "
+            f"{result['peak_rss_mib'][name]:>7.0f}  {_verdict(result, 'peak_rss_mib', name)}"
+        )
+    lines += [
+        "",
+        f"system ticks at {s['tick_scenario']}, t = {s['warm_s']:g} s (standalone context, "
+        "update callback only)",
+        f"{'system':<28} {'median us':>9} {'p95 us':>8} {'floor us':>9} {'tick/floor':>10}  target",
+    ]
+    for name, tick in result["tick_us"].items():
+        lines.append(
+            f"{name:<28} {tick['median']:>9.1f} {tick['p95']:>8.1f} "
+            f"{result['floor_us'][name]:>9.1f} {result['tick_over_floor'][name]:>10.2f}  "
+            f"{_verdict(result, 'tick_over_floor', name)}"
+        )
+    osf = result["osf_floor_detail_us"]
+    calls = ", ".join(f"{k} {osf[k]:.1f}" for k in ("SetPositionsAndVelocities", *OSF_FLOOR_CALLS))
+    lines += [
+        "",
+        "floors:",
+        *(f"  {name}: {text}" for name, text in result["floor_contains"].items()),
+        f"  OSF floor by call, us: {calls}; as the tick calls them (one set, shared cache): "
+        f"{osf['sequence']:.1f} us, tick/that = {result['osf_tick_over_sequence_floor']:.2f}",
+        "plant alone: the same station, arm on the plant's implicit PD "
+        f"(kp, kd = {s['plant_alone_arm_pd_gains'][0]:g}, {s['plant_alone_arm_pd_gains'][1]:g}) "
+        "at the diagram's state, fed the OSF torque and the servo's desired state at "
+        f"t = {s['warm_s']:g} s",
+    ]
+    passed = sum(t["pass"] for t in result["targets"])
+    lines.append(f"targets: {passed}/{len(result['targets'])} met (reported, not enforced)")
+    return "\n".join(lines)
+
+
+def run_bench(
+    *,
+    names: Sequence[str] = (),
+    settings: BenchSettings = DEFAULT_SETTINGS,
+    out_dir: str | Path | None = "out",
+    progress: bool = True,
+) -> dict:
+    """Measures ``names`` (all scenarios if empty), one fresh process each, one after the
+    other; writes ``out_dir/bench.json`` (unless None) and returns its content."""
+    settings.validate()
+    names = list(dict.fromkeys(names)) or scenario_names()
+    for name in names:
+        build_scenario(name)  # an unknown name fails here, before anything runs
+    records = []
+    for i, name in enumerate(names, 1):
+        start = time.perf_counter()
+        if progress:
+            print(f"bench: [{i}/{len(names)}] {name} ...", file=sys.stderr, flush=True)
+        records.append(_run_child(name, settings))
+        if progress:
+            print(
+                f"bench: [{i}/{len(names)}] {name} done in {time.perf_counter() - start:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+    result = merge(records, settings)
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m diagrams.bench``: the whole bench, or ``--one NAME`` in this process
+    (what :func:`run_bench` runs in each child)."""
+    parser = argparse.ArgumentParser(prog="python -m diagrams.bench", description=__doc__)
+    parser.add_argument("--one", metavar="NAME", help="measure one scenario in this process")
+    parser.add_argument("--json", action="store_true", help="print JSON, not the table")
+    parser.add_argument("--quick", action="store_true", help="the short CI settings")
+    parser.add_argument("--out", default=None, metavar="DIR", help="write DIR/bench.json")
+    parser.add_argument("--warm", type=float, default=None, metavar="S")
+    parser.add_argument("--span", type=float, default=None, metavar="S")
+    parser.add_argument("--repeats", type=int, default=None, metavar="N")
+    parser.add_argument("--ticks", type=int, default=None, metavar="N")
+    args = parser.parse_args(argv)
+    settings = QUICK_SETTINGS if args.quick else DEFAULT_SETTINGS
+    overrides = {
+        k: v
+        for k, v in (
+            ("warm_s", args.warm),
+            ("span_s", args.span),
+            ("repeats", args.repeats),
+            ("ticks", args.ticks),
+        )
+        if v is not None
+    }
+    settings = replace(settings, **overrides).validate()
+    if args.one is not None:
+        record = measure_scenario(args.one, settings)
+        result = record if args.json else merge([record], settings)
+    else:
+        result = run_bench(settings=settings, out_dir=args.out)
+    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

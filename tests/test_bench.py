@@ -1,0 +1,114 @@
+"""Tests for ``mobile-osf bench`` (diagrams/bench.py), run as the user runs it. No timing is
+asserted (the machine decides those): only that the quick bench produces every figure, in
+the documented shape, finite and positive, and that the plant-alone run presses the same
+contact as the full diagram."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from diagrams.bench import SYSTEMS, TARGETS, update_callback
+from diagrams.experiment import make_experiment
+from diagrams.run import build_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+# One free-motion scenario (no contact) and one in contact, to keep the test short.
+NAMES = ("free_motion_low", "polish_stationary")
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "diagrams.cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=120,
+    )
+
+
+def positive(value) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value) and value > 0
+
+
+@pytest.fixture(scope="module")
+def quick_bench(tmp_path_factory) -> tuple[subprocess.CompletedProcess, dict]:
+    out = tmp_path_factory.mktemp("bench")
+    result = cli("bench", "--quick", "--quiet", "--out", str(out), "--only", *NAMES)
+    assert result.returncode == 0, result.stderr
+    return result, json.loads((out / "bench.json").read_text())
+
+
+def test_quick_bench_writes_every_figure_finite_and_positive(quick_bench):
+    """bench.json has each figure of the issue for every scenario and system asked for."""
+    _, data = quick_bench
+    for key in ("realtime_factor", "diagram_over_plant", "peak_rss_mib"):
+        assert set(data[key]) == set(NAMES), key
+        assert all(positive(v) for v in data[key].values()), (key, data[key])
+    for key in ("tick_us", "floor_us", "tick_over_floor"):
+        assert set(data[key]) == set(SYSTEMS), key
+    for system, tick in data["tick_us"].items():
+        assert set(tick) == {"median", "p95"}
+        assert positive(tick["median"]) and positive(tick["p95"]), system
+        assert tick["p95"] >= tick["median"], system
+        assert positive(data["floor_us"][system]), system
+        assert positive(data["tick_over_floor"][system]), system
+        assert data["floor_contains"][system], system
+    for name in NAMES:
+        force = data["contact_force_N"][name]
+        assert set(force) == {"start", "diagram", "plant"}
+        assert all(math.isfinite(v) and v >= 0 for v in force.values()), (name, force)
+    settings = data["settings"]
+    assert settings["quick"] is True and settings["scenarios"] == list(NAMES)
+    for key in ("warm_s", "span_s", "repeats", "ticks"):
+        assert positive(settings[key]), key
+    assert data["machine"]["cpu_count"] >= 1 and data["date"]
+
+
+def test_quick_bench_reports_each_target_with_a_verdict(quick_bench):
+    """Every target that applies to the scenarios run is listed with its value and verdict,
+    in bench.json and in the printed table."""
+    result, data = quick_bench
+    checked = {(t["figure"], t["key"]) for t in data["targets"]}
+    for target in TARGETS:
+        keys = NAMES if target.key == "*" else [target.key]
+        for key in keys:
+            if key in data[target.figure]:
+                assert (target.figure, key) in checked
+    for t in data["targets"]:
+        assert isinstance(t["pass"], bool) and math.isfinite(t["value"])
+    assert "PASS" in result.stdout or "MISS" in result.stdout
+    for name in (*NAMES, *SYSTEMS):
+        assert name in result.stdout
+
+
+def test_plant_alone_presses_the_same_contact(quick_bench):
+    """The plant-alone run (arm on the plant's PD, fed the OSF torque) ends pressing the
+    canopy like the full diagram (within 30 %), and touches nothing in free motion."""
+    _, data = quick_bench
+    polish = data["contact_force_N"]["polish_stationary"]
+    assert polish["diagram"] > 1.0
+    assert abs(polish["plant"] - polish["diagram"]) <= 0.3 * polish["diagram"], polish
+    assert set(data["contact_force_N"]["free_motion_low"].values()) == {0.0}
+
+
+def test_bench_times_the_update_callback_each_system_registered():
+    """update_callback finds the method given to DeclarePeriodicDiscreteUpdateEvent."""
+    diagram = make_experiment(build_scenario("free_motion_low")).diagram
+    for subsystem in SYSTEMS.values():
+        system = diagram.GetSubsystemByName(subsystem)
+        callback = update_callback(system)
+        assert callback.__self__ is system
+        assert callable(callback)
+
+
+def test_bench_rejects_an_unknown_scenario_on_one_line(tmp_path):
+    """Bad input: exit 2, one line, nothing written."""
+    result = cli("bench", "--quick", "--out", str(tmp_path / "b"), "--only", "nope")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "unknown scenario 'nope'" in result.stderr
+    assert not (tmp_path / "b").exists()
