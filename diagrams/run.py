@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -308,6 +309,10 @@ def run(
         out_dir.mkdir(parents=True, exist_ok=True)
         target = out_dir / scenario.name
         staging = Path(tempfile.mkdtemp(prefix=f".{scenario.name}-", dir=out_dir))
+        # mkdtemp makes the folder private (0700); the results are ordinary files.
+        umask = os.umask(0)
+        os.umask(umask)
+        staging.chmod(0o777 & ~umask)
         try:
             (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
             np.savez_compressed(staging / "log.npz", **logs)

@@ -97,6 +97,10 @@ def make_station(
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
 
     if meshcat is not None:
+        # A three-quarter view of robot and canopy instead of Meshcat's default.
+        meshcat.SetCameraPose(
+            camera_in_world=np.array([1.4, -1.9, 1.5]), target_in_world=np.array([0.0, -0.3, 0.7])
+        )
         MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
         )
