@@ -187,14 +187,13 @@ class OsfTorqueController(LeafSystem):
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self.DeclareStateOutputPort("osf_tick", self._tick_index)
         self.DeclareStateOutputPort("full_torque", self._gamma_index)
-        # Hot-path constants: named slices, fixed arrays and scratch, made once.
+        # Hot-path constants (never written after construction): named slices and arrays.
         self._ref = SimpleNamespace(**TaskReference.slices())
         self._post = SimpleNamespace(**PostureReference.slices())
         self._origin = np.zeros(3)
         self._eye3 = np.eye(3)
         self._zero6 = np.zeros(6)
         self._zero1 = np.zeros(1)
-        self._R6 = np.zeros((6, 6))
         self._translational = np.array([False] * 3 + [True] * 3)
         g = self._gains
         self._kp_wrench = np.array([g.kp_moment] * 3 + [g.kp_force] * 3)
@@ -299,7 +298,7 @@ class OsfTorqueController(LeafSystem):
         F_force = self._zero6
         F_desired = self._zero6
         if force_axes.any():
-            R6_WF = self._R6
+            R6_WF = np.zeros((6, 6))
             R6_WF[:3, :3] = R_WF
             R6_WF[3:, 3:] = R_WF
             wrench_F = R6_WF.T @ wrench_W
