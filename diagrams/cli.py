@@ -22,6 +22,8 @@ from diagrams.experiment import make_experiment
 from diagrams.graph import write_graph
 from diagrams.run import RunResult, build_scenario, run, scenario_names
 from diagrams.scenario import Scenario, ScenarioError
+from diagrams.sweep import MAX_RUNS as SWEEP_MAX_RUNS
+from diagrams.sweep import format_table, plan_sweep, run_sweep
 
 PROG = "mobile-osf"
 
@@ -308,6 +310,50 @@ def bench(
     return 0
 
 
+def sweep(
+    *,
+    name: str,
+    vary: Sequence[str],
+    overrides: Sequence[str] = (),
+    scenario_file: str | None = None,
+    duration_s: float | None = None,
+    metrics: Sequence[str] = (),
+    out_dir: str | Path = "out",
+    quiet: bool = False,
+) -> int:
+    """``mobile-osf sweep``: scenario ``name`` once per value of each ``vary``
+    (``KEY=V1,V2,...``, their cartesian product), into ``out_dir/sweep-<name>/``: one folder
+    per run, sweep.json, sweep.md and sweep.png; prints a line per run and the table."""
+    with _checking_input():
+        _check_duration(duration_s)
+        if Path(out_dir).exists() and not Path(out_dir).is_dir():
+            raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
+        target = Path(out_dir) / f"sweep-{name}"
+        if target.exists() and not target.is_dir():
+            raise ScenarioError(f"{str(target)!r} exists and is not a folder")
+        plan = plan_sweep(
+            name,
+            vary=vary,
+            overrides=overrides,
+            scenario_file=scenario_file,
+            duration_s=duration_s,
+            metrics=metrics,
+        )
+    result = run_sweep(plan, out_dir=out_dir, progress=not quiet)
+    print(format_table(result))
+    if result.skipped:
+        print(f"not shown (null in every run): {', '.join(result.skipped)}")
+    print(
+        f"results: {result.out_dir}/ (sweep.json, sweep.md, sweep.png, "
+        f"{len(result.runs)} run folders)"
+    )
+    stopped = result.stopped()
+    if stopped:
+        print(f"{PROG}: sweep {name}: stopped early: {', '.join(stopped)}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _port(text: str) -> int:
     value = int(text)
     if not 0 <= value <= 65535:
@@ -453,6 +499,61 @@ def make_parser() -> argparse.ArgumentParser:
         help="measure only these scenarios (repeatable)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+    p = commands.add_parser(
+        "sweep",
+        help="run one experiment over a range of settings; table and plot of the metrics",
+        description="Runs scenario NAME once per value of each --vary (their cartesian "
+        f"product, at most {SWEEP_MAX_RUNS} runs), each value applied exactly like --set "
+        "KEY=VALUE, and writes DIR/sweep-NAME/: one folder per run (run's files, no "
+        "figure), sweep.json, sweep.md (the table) and sweep.png (each metric against the "
+        "first varied key, one line per value of the second). The paper could only show two "
+        "base speeds; a sweep shows how the error grows with base speed "
+        "(posture.ellipse_period_s), with the velocity loop's rate (velocity.period_s, "
+        "base_servo.period_s), with the controller's model mismatch "
+        "(controller_model.base_inertia=diagonal,full), with the force loop's gains. "
+        "Every combination is checked before the first run: a bad value writes nothing.",
+        epilog="example: mobile-osf sweep free_motion_high "
+        "--vary posture.ellipse_period_s=40,20,10,5",
+    )
+    p.add_argument("name", metavar="NAME", help="scenario name")
+    p.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="the values of one field (YAML, split on commas outside [...], {...} and quotes, "
+        "so q0=[...],[...] gives two lists); repeatable: the runs are the product",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one field in every run, e.g. gains.wn=20 (repeatable)",
+    )
+    p.add_argument("--scenario-file", metavar="F", help="YAML file layered over the named scenario")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="T",
+        help="simulated time of each run, s (default: the scenario's)",
+    )
+    p.add_argument(
+        "--metric",
+        dest="metrics",
+        action="append",
+        default=[],
+        metavar="M",
+        help="a metrics.json key to show: KEY, KEY.x|y|z or KEY.max for lists, e.g. "
+        "position_error_max_m.x, torque_peak_fraction.max (repeatable; default: X position, "
+        "motion and force errors, peak torque, base speed when the base moves, real-time "
+        "factor, leaving out those null in every run)",
+    )
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars (the line per run stays)")
     return parser
 
 
@@ -491,6 +592,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         if args.command == "bench":
             return bench(out_dir=args.out, quick=args.quick, only=args.only, quiet=args.quiet)
+        if args.command == "sweep":
+            return sweep(
+                name=args.name,
+                vary=args.vary,
+                overrides=args.overrides,
+                scenario_file=args.scenario_file,
+                duration_s=args.duration,
+                metrics=args.metrics,
+                out_dir=args.out,
+                quiet=args.quiet,
+            )
     except (InputError, ScenarioError) as e:
         print(f"{PROG}: error: {_one_line(str(e))}", file=sys.stderr)
         return 2

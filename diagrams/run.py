@@ -80,6 +80,7 @@ class _Progress:
         # Redraw 50 times on a terminal; 10 lines into a log file.
         self._step = duration_s / (50 if self._tty else 10)
         self._next = 0.0
+        self._finished = False
         self._start = time.perf_counter()
 
     def __call__(self, t: float) -> None:
@@ -87,6 +88,7 @@ class _Progress:
             return
         self._next = t + self._step
         fraction = min(t / self._duration, 1.0)
+        self._finished = t >= self._duration
         bar = "#" * int(30 * fraction)
         wall = time.perf_counter() - self._start
         line = f"{self._name}: [{bar:<30}] {t:6.2f}/{self._duration:.2f} s sim, {wall:6.1f} s wall"
@@ -95,8 +97,10 @@ class _Progress:
 
     def close(self) -> None:
         if self._enabled:
-            self._next = 0.0
-            self(self._duration)
+            # Draw the final 100 % once (the last periodic line may already have been it).
+            if not self._finished:
+                self._next = 0.0
+                self(self._duration)
             if self._tty:
                 sys.stderr.write("\n")
 

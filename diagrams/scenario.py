@@ -9,6 +9,7 @@ import math
 import typing
 from dataclasses import dataclass, field
 
+import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
@@ -196,7 +197,14 @@ def check_yaml_fields(raw: object, schema: type, path: str = "") -> None:
         kind = fields[key]
         origin = typing.get_origin(kind)
         if kind is float and not _is_number(value):
-            raise ScenarioError(f"{name} must be a number, got {value!r}")
+            hint = ""
+            if isinstance(value, str):
+                try:
+                    float(value)
+                    hint = " (YAML reads 5e-3 as text: write 5.0e-3 or 0.005)"
+                except ValueError:
+                    pass
+            raise ScenarioError(f"{name} must be a number, got {value!r}{hint}")
         if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
             raise ScenarioError(f"{name} must be an integer, got {value!r}")
         if kind is bool and not isinstance(value, bool):
@@ -225,8 +233,9 @@ def load_scenario(
     base = defaults if defaults is not None else Scenario()
     try:
         raw = yaml_load(filename=filename, data=data)
-    except (RuntimeError, OSError) as e:
-        raise ScenarioError(f"cannot read scenario: {e}") from None
+    except (RuntimeError, OSError, yaml.YAMLError) as e:
+        first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(f"cannot read scenario: {first_line}") from None
     if child_name is not None:
         if not isinstance(raw, dict) or child_name not in raw:
             raise ScenarioError(f"no scenario named {child_name!r}")

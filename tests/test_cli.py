@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SUBCOMMANDS = ("station", "run", "graph", "list", "reproduce", "bench")
+SUBCOMMANDS = ("station", "run", "graph", "list", "reproduce", "bench", "sweep")
 SCENARIOS = (
     "free_motion_low",
     "free_motion_high",
