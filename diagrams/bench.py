@@ -19,6 +19,7 @@ Drake calls it cannot avoid (see :data:`FLOOR_CONTAINS`), and ``tick_over_floor`
 
 import argparse
 import ast
+import importlib
 import inspect
 import json
 import math
@@ -30,6 +31,7 @@ import sys
 import textwrap
 import time
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from datetime import UTC, datetime
 from importlib import metadata
@@ -305,6 +307,83 @@ def _plant_alone_start(experiment: Experiment, root_context: Context):
     return station, context
 
 
+# The Python callbacks a step runs, by the system they belong to (class, method name).
+STEP_CALLBACKS = {
+    "OsfTorqueController": ("controllers.osf_torque_controller", "OsfTorqueController", "_update"),
+    "ForceSensor": ("controllers.force_sensor", "ForceSensor", "_update"),
+    "NullSpaceVelocityController": (
+        "controllers.null_space_velocity_controller",
+        "NullSpaceVelocityController",
+        "_update",
+    ),
+    "BaseVelocityServo": ("controllers.base_velocity_servo", "BaseVelocityServo", "_update"),
+    "TaskReferenceSource": (
+        "controllers.references",
+        "TaskReferenceSource",
+        "_calc_task_reference",
+    ),
+    "PostureReferenceSource": (
+        "controllers.references",
+        "PostureReferenceSource",
+        "_calc_posture_reference",
+    ),
+}
+
+
+@contextmanager
+def _timed_callbacks():
+    """Within the block, the classes' step callbacks accumulate their exclusive wall time
+    (time in nested callbacks, e.g. a reference evaluated from inside a controller's update,
+    is charged to the nested one). Only for systems built inside the block: Drake holds the
+    bound method it was given at construction. Restores the classes on exit."""
+    totals = dict.fromkeys(STEP_CALLBACKS, 0.0)
+    stack: list[float] = []  # time spent in nested callbacks, per open frame
+    originals = []
+    for label, (module_name, class_name, method) in STEP_CALLBACKS.items():
+        cls = getattr(importlib.import_module(module_name), class_name)
+        original = getattr(cls, method)
+        originals.append((cls, method, original))
+
+        def timed(self, *args, _f=original, _label=label):
+            stack.append(0.0)
+            start = time.perf_counter()
+            try:
+                return _f(self, *args)
+            finally:
+                elapsed = time.perf_counter() - start
+                nested = stack.pop()
+                totals[_label] += elapsed - nested
+                if stack:
+                    stack[-1] += elapsed
+
+        setattr(cls, method, timed)
+    try:
+        yield totals
+    finally:
+        for cls, method, original in originals:
+            setattr(cls, method, original)
+
+
+def step_breakdown(name: str, settings: BenchSettings) -> dict[str, float]:
+    """µs per plant step spent in each system's callbacks (exclusive) while the whole
+    diagram runs the timed span, and the rest: the plant, Drake's framework and the logs.
+    This is the profile that explains diagram_over_plant."""
+    with _timed_callbacks() as totals:
+        experiment = make_experiment(build_scenario(name))
+        simulator = Simulator(experiment.diagram)
+        initialize_context(experiment, simulator.get_mutable_context())
+        simulator.Initialize()
+        simulator.AdvanceTo(settings.warm_s)
+        for key in totals:
+            totals[key] = 0.0
+        wall = _timed_advance(simulator, settings.warm_s + settings.span_s)
+    steps = settings.span_s / experiment.scenario.plant.time_step
+    out = {key: 1e6 * value / steps for key, value in totals.items()}
+    out["plant, framework and logs"] = 1e6 * (wall - sum(totals.values())) / steps
+    out["total"] = 1e6 * wall / steps
+    return out
+
+
 def _timed_advance(simulator: Simulator, until_s: float) -> float:
     simulator.Initialize()
     start = time.perf_counter()
@@ -345,6 +424,7 @@ def measure_scenario(name: str, settings: BenchSettings) -> dict:
         station_plant_, station_plant_.GetMyContextFromRoot(alone.get_context())
     )
     ticks = measure_ticks(experiment, warm, settings.ticks)
+    breakdown = step_breakdown(name, settings)
     # ru_maxrss is KiB on Linux, bytes on macOS.
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     rss_mib = rss / 2**20 if sys.platform == "darwin" else rss / 2**10
@@ -358,6 +438,7 @@ def measure_scenario(name: str, settings: BenchSettings) -> dict:
         "contact_faces": {"start": faces_0, "diagram": faces_d, "plant": faces_p},
         "contacts": {"start": contacts_0, "diagram": contacts_d, "plant": contacts_p},
         **ticks,
+        "step_us": breakdown,
         "peak_rss_mib": rss_mib,
     }
 
@@ -416,6 +497,8 @@ def merge(records: Sequence[dict], settings: BenchSettings) -> dict:
         "floor_us": floor_us,
         "tick_over_floor": {k: tick_us[k]["median"] / floor_us[k] for k in tick_us},
         "peak_rss_mib": {r["scenario"]: r["peak_rss_mib"] for r in records},
+        # Where one plant step's wall time goes in the full diagram (exclusive µs).
+        "step_us": {r["scenario"]: r["step_us"] for r in records},
         "floor_contains": dict(FLOOR_CONTAINS),
         # The OSF's floor call by call, and the ratio against the tick's own call sequence
         # (one state set, shared cache): the stricter floor.
@@ -516,6 +599,26 @@ def format_report(result: dict) -> str:
         "at the diagram's state, fed the OSF torque and the servo's desired state at "
         f"t = {s['warm_s']:g} s",
     ]
+    columns = list(next(iter(result["step_us"].values())))
+    short = {
+        "OsfTorqueController": "osf",
+        "ForceSensor": "sensor",
+        "NullSpaceVelocityController": "velocity",
+        "BaseVelocityServo": "servo",
+        "TaskReferenceSource": "task ref",
+        "PostureReferenceSource": "posture",
+        "plant, framework and logs": "plant+rest",
+        "total": "total",
+    }
+    lines += [
+        "",
+        "where a 1 ms step goes in the full diagram (us per step, exclusive; callbacks timed "
+        "while the diagram runs):",
+        f"{'scenario':<18} " + " ".join(f"{short.get(c, c):>10}" for c in columns),
+    ]
+    for name in s["scenarios"]:
+        row = result["step_us"][name]
+        lines.append(f"{name:<18} " + " ".join(f"{row[c]:>10.0f}" for c in columns))
     passed = sum(t["pass"] for t in result["targets"])
     lines.append(f"targets: {passed}/{len(result['targets'])} met (reported, not enforced)")
     return "\n".join(lines)
