@@ -37,14 +37,31 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
 
+    q = logs["state"][:9]
+    stride = max(1, q.shape[1] // 2000)
+    poses = tool_poses(experiment.plant, q[:, ::stride])
     ax = axes[0, 1]
-    ax.plot(t, np.degrees(np.linalg.norm(diag[ix["erx"] : ix["erz"] + 1], axis=0)), color="C3")
-    ax.set(xlabel="time (s)", ylabel="|orientation error| (deg)", title="Orientation error")
+    e_R = diag[ix["erx"] : ix["erz"] + 1, ::stride]
+    mask = np.asarray(task.motion_mask_F, float)
+    motion_rot = np.zeros(len(poses))
+    free_rot = np.zeros(len(poses))
+    for k, X in enumerate(poses):
+        R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
+        e_F = R_WF.T @ e_R[:, k]
+        motion_rot[k] = np.linalg.norm(e_F * mask[:3])
+        free_rot[k] = np.linalg.norm(e_F * (1.0 - mask[:3]))
+    t_sub = t[::stride]
+    ax.plot(t_sub, np.degrees(motion_rot), color="C3", label="about motion-controlled axes")
+    if (mask[:3] < 0.5).any():
+        ax.plot(
+            t_sub, np.degrees(free_rot), color="C4", lw=0.8,
+            label="tilt about moment-controlled axes (follows the surface)",
+        )  # fmt: skip
+    ax.set(xlabel="time (s)", ylabel="orientation from reference (deg)", title="Orientation")
+    ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
 
     ax = axes[1, 0]
-    q = logs["state"][:9]
-    poses = tool_poses(experiment.plant, q[:, :: max(1, q.shape[1] // 2000)])
     p_tool = np.array([X.translation() for X in poses]).T
     ax.plot(q[0], q[1], label="base (x, y)")
     ax.plot(p_tool[0], p_tool[1], label="tool tip")
