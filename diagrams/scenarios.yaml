@@ -43,8 +43,9 @@ free_motion_high:
 
 force_stationary:
   name: force_stationary
+  # As long as force_moving, so the two force errors are taken over the same window.
   scene: table
-  duration_s: 12.0
+  duration_s: 32.0
   q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   move_base: false
