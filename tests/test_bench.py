@@ -6,29 +6,16 @@ contact as the full diagram."""
 import json
 import math
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from cli_runner import cli
 
 from diagrams.bench import SYSTEMS, TARGETS, update_callback
 from diagrams.experiment import make_experiment
 from diagrams.run import build_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
 # One free-motion scenario (no contact) and one in contact, to keep the test short.
 NAMES = ("free_motion_low", "polish_stationary")
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "diagrams.cli", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=120,
-    )
 
 
 def positive(value) -> bool:

@@ -4,13 +4,10 @@ code 2 and nothing written; good input must leave the documented files."""
 
 import json
 import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from cli_runner import cli
 
-ROOT = Path(__file__).resolve().parents[1]
 SUBCOMMANDS = ("station", "run", "graph", "list", "reproduce", "bench", "sweep")
 SCENARIOS = (
     "free_motion_low",
@@ -29,18 +26,6 @@ SUBSYSTEMS = (
     "task_reference",
     "posture_reference",
 )
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    """``mobile-osf ARGS`` from the project root, with stdin closed (never a terminal)."""
-    return subprocess.run(
-        [sys.executable, "-m", "diagrams.cli", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=120,
-    )
 
 
 def test_help_lists_every_subcommand():

@@ -6,11 +6,9 @@ with nothing written."""
 import contextlib
 import io
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from cli_runner import cli as cli_run
 from pydrake.common.yaml import yaml_dump_typed
 
 from diagrams import cli
@@ -27,7 +25,6 @@ from diagrams.sweep import (
     split_values,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
 NAME = "free_motion_high"
 KEY = "posture.ellipse_period_s"
 PERIODS = (10, 5)
@@ -229,18 +226,6 @@ def test_every_combination_is_built_like_set():
         duration_s=0.2,
     )
     assert yaml_dump_typed(plan.combinations[3].scenario) == yaml_dump_typed(expected)
-
-
-def cli_run(*args: str) -> subprocess.CompletedProcess:
-    """``mobile-osf ARGS`` from the project root, with stdin closed."""
-    return subprocess.run(
-        [sys.executable, "-m", "diagrams.cli", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=120,
-    )
 
 
 BAD_INPUTS = {

@@ -1,0 +1,19 @@
+"""Runs the command line as a user would: a subprocess from the project root."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """``mobile-osf ARGS`` from the project root, with stdin closed (never a terminal)."""
+    return subprocess.run(
+        [sys.executable, "-m", "diagrams.cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=120,
+    )
