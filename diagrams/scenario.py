@@ -18,6 +18,7 @@ from controllers.force_sensor import ForceSensorConfig
 from controllers.null_space_velocity_controller import VelocityControllerConfig
 from controllers.osf_torque_controller import OsfGains
 from controllers.references import PostureConfig, TaskConfig
+from diagrams.joint_friction import ArmFrictionConfig
 from models import NUM_JOINTS, SCENES
 
 
@@ -91,6 +92,9 @@ class Scenario:
     # Initial velocities, 9 values, SI units.
     v0: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
     base_actuator: BaseActuatorConfig = field(default_factory=BaseActuatorConfig)
+    # Coulomb friction on the simulated arm's joints (off by default; never in the
+    # controller's model).
+    arm_friction: ArmFrictionConfig = field(default_factory=ArmFrictionConfig)
     controller_model: ControllerModelConfig = field(default_factory=ControllerModelConfig)
     # Simulated time, s, > 0.
     duration_s: float = 2.0
@@ -155,6 +159,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         if not (math.isfinite(value) and value >= 0):
             raise ScenarioError(f"metrics.{name} must be >= 0, got {value!r}")
     try:
+        scenario.arm_friction.validate()
         scenario.gains.validate("gains")
     except ValueError as e:
         raise ScenarioError(str(e)) from None

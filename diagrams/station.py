@@ -26,6 +26,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 import models
 from controllers.controller_plant import ControllerPlant
+from diagrams.joint_friction import JointFriction
 from diagrams.scenario import Scenario, validate_scenario
 
 BASE_BODY = "chassis"
@@ -67,7 +68,9 @@ def make_station(
     Exported ports: inputs ``arm_torque`` (6, N m) and ``base_desired_state``
     ([x, y, theta, xdot, ydot, thetadot]; with p = 0 gains only the velocities act);
     outputs ``state`` (18, [q; v]), ``reaction_forces``, ``contact_results`` and
-    ``body_poses``. With a Meshcat, the illustration geometry, the collision geometry
+    ``body_poses``. With ``scenario.arm_friction.enabled`` the arm joints get Coulomb
+    friction (a JointFriction system on the plant's applied generalized force). With a
+    Meshcat, the illustration geometry, the collision geometry
     (hidden by default) and contact forces are drawn.
 
     ``arm_pd_gains`` (kp, kd) makes the arm actuators PD-controlled by the plant itself
@@ -87,6 +90,13 @@ def make_station(
     plant.Finalize()
     plant.SetDefaultPositions(np.asarray(scenario.q0))
 
+    if scenario.arm_friction.enabled:
+        friction = builder.AddNamedSystem("joint_friction", JointFriction(scenario.arm_friction))
+        builder.Connect(plant.get_state_output_port(), friction.GetInputPort("state"))
+        builder.Connect(
+            friction.GetOutputPort("generalized_force"),
+            plant.get_applied_generalized_force_input_port(),
+        )
     builder.ExportInput(plant.get_actuation_input_port(robot.arm), "arm_torque")
     builder.ExportInput(plant.get_desired_state_input_port(robot.base), "base_desired_state")
     if arm_pd_gains is not None:
