@@ -2,6 +2,7 @@
 and references, wired as the paper's figure 1 (torque to the arm at 1 kHz, velocity to the
 base at 200 Hz through a zero-order hold)."""
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,9 +88,11 @@ def _fill_defaults_from_q0(scenario: Scenario) -> None:
 
 
 def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Experiment:
-    """Builds the experiment's Diagram (named after the scenario) with its logs."""
+    """Builds the experiment's Diagram (named after the scenario) with its logs. The
+    argument is not modified: the returned Experiment holds the scenario as used (IK-solved
+    q0, posture target)."""
     validate_scenario(scenario)
-    scenario = resolve_initial_configuration(scenario)
+    scenario = resolve_initial_configuration(copy.deepcopy(scenario))
     _fill_defaults_from_q0(scenario)
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", make_station(scenario, meshcat))

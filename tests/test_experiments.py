@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from diagrams.experiment import LOGGED
+from diagrams.experiment import LOGGED, make_experiment
 from diagrams.report import experiment_checks, write_report
 from diagrams.run import build_scenario, run, scenario_names
 from diagrams.scenario import Scenario
@@ -213,3 +213,13 @@ def test_report_survives_missing_runs_and_none_values(tmp_path):
     text = write_report(results, tmp_path, duration_scale=0.5).read_text()
     assert "n/a" in text and "not run" in text and "FAIL" not in text
     assert "times 0.5" in text
+
+
+def test_make_experiment_leaves_its_scenario_unchanged():
+    """Building solves q0 by IK and fills the posture target in a copy, not in the caller's
+    scenario (building twice from one scenario gives the same diagram)."""
+    scenario = build_scenario("polish_moving")
+    before = (list(scenario.q0), list(scenario.posture.q_d))
+    experiment = make_experiment(scenario)
+    assert (list(scenario.q0), list(scenario.posture.q_d)) == before
+    assert experiment.scenario.q0 != before[0]  # the IK-solved start lives in the result
