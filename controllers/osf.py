@@ -353,9 +353,7 @@ def saturate(
     if validate:
         limit = np.asarray(limit, dtype=np.float64)
         if limit.shape not in ((), tau.shape):
-            raise ValueError(
-                f"limit must be a scalar or have shape {tau.shape}, got {limit.shape}"
-            )
+            raise ValueError(f"limit must be a scalar or have shape {tau.shape}, got {limit.shape}")
         if not np.all(limit >= 0.0):
             raise ValueError(f"limit must be non-negative, got {limit}")
     if math.isfinite(tau.sum()):

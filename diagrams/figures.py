@@ -82,10 +82,18 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     if has_force:
         s = TaskReference.slices()
         axis = task.wrench_axis_F
-        desired = logs["task_reference"][s["wrench_d_F"]][axis]
-        error = diag[ix["emx"] + axis]
-        in_contact = diag[ix["in_contact"]] > 0.5
-        measured = np.where(in_contact, desired + error, np.nan)
+        # The sensor's wrench in the task frame against the reference's setpoint, as the
+        # metrics take them (the controller ramps its own setpoint in after touch-down).
+        desired = logs["task_reference"][s["wrench_d_F"]][axis][::stride]
+        wrench_W = logs["wrench_tool_tip"][:, ::stride]
+        measured = np.empty(len(poses))
+        for k, X in enumerate(poses):
+            R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
+            measured[k] = (R_WF.T @ wrench_W[3 * (axis // 3) : 3 * (axis // 3) + 3, k])[axis % 3]
+        in_contact = diag[ix["in_contact"], ::stride] > 0.5
+        measured = np.where(in_contact, measured, np.nan)
+        error = measured - desired
+        t = t_sub
         ax = axes[2, 0]
         ax.plot(t, desired, color="k", lw=1, label="setpoint")
         ax.plot(t, measured, color="C1", lw=0.8, label="measured (filtered sensor)")
@@ -94,7 +102,7 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         ax = axes[2, 1]
-        ax.plot(t, np.where(in_contact, error, np.nan), color="C1", lw=0.8)
+        ax.plot(t, error, color="C1", lw=0.8)
         for bound in (metrics.get("force_error_max_N"),):
             if bound is not None:
                 ax.axhline(bound, color="0.6", ls=":", lw=0.8)
