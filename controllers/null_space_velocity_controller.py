@@ -41,7 +41,8 @@ class VelocityControllerConfig:
     kp_orientation: float = 10.0
     # Floor on the eigenvalues of J A^-1 J^T passed to osf_terms, finite, > 0; used only
     # when Jbar and N are computed here (no osf_tick connected).
-    eig_floor: float = 1e-6
+    # Same default as OsfGains.eig_floor, so the law does not change when the tick is absent.
+    eig_floor: float = 1e-3
 
     def validate(self) -> "VelocityControllerConfig":
         """Raises ValueError naming the first field out of range; returns self."""

@@ -66,6 +66,18 @@ def _checking_input() -> Iterator[None]:
         raise InputError(str(e)) from None
 
 
+def _check_out_folder(out_dir: str | Path, *names: str) -> None:
+    """``out_dir`` (and ``out_dir/name`` for each name) must be folders or not exist yet;
+    checked before anything runs, so a bad --out costs no simulation."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
+    for name in names:
+        target = out / name
+        if target.exists() and not target.is_dir():
+            raise ScenarioError(f"{str(target)!r} exists and is not a folder")
+
+
 def _one_line(text: str) -> str:
     return " ".join(text.split()) or "invalid input"
 
@@ -178,6 +190,7 @@ def run_command(
     """``mobile-osf run``: one experiment into ``out_dir/<name>/``."""
     with _checking_input():
         _check_duration(duration_s)
+        _check_out_folder(out_dir, name)
         scenario = build_scenario(
             name, scenario_file=scenario_file, overrides=list(overrides), duration_s=duration_s
         )
@@ -216,9 +229,12 @@ def graph_path(name: str, out: str | Path | None) -> Path:
 
 def graph(*, name: str, out: str | Path | None = None) -> int:
     """``mobile-osf graph``: the experiment's diagram as Graphviz (and SVG with ``dot``)."""
+    dot_path = graph_path(name, out)
     with _checking_input():
         experiment = make_experiment(build_scenario(name))
-    dot_path = graph_path(name, out)
+        for parent in (dot_path.parent, *dot_path.parent.parents):
+            if parent.exists() and not parent.is_dir():
+                raise ScenarioError(f"--out: {str(parent)!r} exists and is not a folder")
     dot_path.parent.mkdir(parents=True, exist_ok=True)
     messages = write_graph(experiment.diagram, dot_path)
     for path in (dot_path, dot_path.with_suffix(".svg")):
@@ -253,6 +269,7 @@ def reproduce(
         if not (math.isfinite(duration_scale) and duration_scale > 0):
             raise ScenarioError(f"--duration-scale must be > 0, got {duration_scale!r}")
         names = list(dict.fromkeys(only)) if only else scenario_names()
+        _check_out_folder(out_dir, *names)
         scenarios = []
         for n in names:
             full = build_scenario(n)
@@ -297,8 +314,7 @@ def bench(
         names = list(dict.fromkeys(only)) if only else scenario_names()
         for n in names:
             build_scenario(n)
-        if Path(out_dir).exists() and not Path(out_dir).is_dir():
-            raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
+        _check_out_folder(out_dir)
     settings = QUICK_SETTINGS if quick else DEFAULT_SETTINGS
     try:
         result = run_bench(names=names, settings=settings, out_dir=out_dir, progress=not quiet)
@@ -326,11 +342,7 @@ def sweep(
     per run, sweep.json, sweep.md and sweep.png; prints a line per run and the table."""
     with _checking_input():
         _check_duration(duration_s)
-        if Path(out_dir).exists() and not Path(out_dir).is_dir():
-            raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
-        target = Path(out_dir) / f"sweep-{name}"
-        if target.exists() and not target.is_dir():
-            raise ScenarioError(f"{str(target)!r} exists and is not a folder")
+        _check_out_folder(out_dir, f"sweep-{name}")
         plan = plan_sweep(
             name,
             vary=vary,

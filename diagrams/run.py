@@ -250,7 +250,9 @@ def compute_metrics(
             )
         ]
     )
-    torque_peak = np.abs(logs["arm_torque"]).max(axis=1) / limits
+    # What the controller asked for, before the clip at the effort limits: the applied torque
+    # is clipped by construction, so only the command can show a limit being exceeded.
+    torque_peak = np.abs(logs["full_torque"][3:]).max(axis=1) / limits
     base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
     settings = yaml_load(data=yaml_dump_typed(scenario))
     return {
@@ -301,7 +303,8 @@ def run(
 ) -> RunResult:
     """Builds and simulates ``scenario``; writes ``out_dir/<name>/`` (metrics.json, log.npz,
     figure.png, diagram.dot/.svg, replay.html with ``replay``) all at once at the end, so a
-    failed run leaves nothing half-written. ``out_dir=None`` writes nothing."""
+    failed run leaves nothing half-written; a run that stopped early (non-finite state)
+    goes to ``out_dir/<name>.failed/`` instead. ``out_dir=None`` writes nothing."""
     if replay and meshcat is None:
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
     experiment = make_experiment(scenario, meshcat)
@@ -311,7 +314,8 @@ def run(
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        target = out_dir / scenario.name
+        # A run that stopped early is kept for inspection but never replaces good results.
+        target = out_dir / (scenario.name if status == "ok" else f"{scenario.name}.failed")
         staging = Path(tempfile.mkdtemp(prefix=f".{scenario.name}-", dir=out_dir))
         # mkdtemp makes the folder private (0700); the results are ordinary files.
         umask = os.umask(0)

@@ -116,6 +116,8 @@ class Scenario:
 
 
 ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
+ALLOWED_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+ALLOWED_SURFACES = ("polygon", "triangle")
 
 
 def _check_positive(name: str, value: float) -> None:
@@ -141,6 +143,19 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             f"{', '.join(ALLOWED_APPROXIMATIONS)}, got "
             f"{scenario.plant.discrete_contact_approximation!r}"
         )
+    if scenario.plant.contact_model not in ALLOWED_CONTACT_MODELS:
+        raise ScenarioError(
+            f"plant.contact_model must be one of {', '.join(ALLOWED_CONTACT_MODELS)}, got "
+            f"{scenario.plant.contact_model!r}"
+        )
+    if scenario.plant.contact_surface_representation not in ALLOWED_SURFACES:
+        raise ScenarioError(
+            "plant.contact_surface_representation must be one of "
+            f"{', '.join(ALLOWED_SURFACES)}, got {scenario.plant.contact_surface_representation!r}"
+        )
+    _check_positive("plant.penetration_allowance", scenario.plant.penetration_allowance)
+    _check_positive("plant.stiction_tolerance", scenario.plant.stiction_tolerance)
+    _check_positive("plant.sap_near_rigid_threshold", scenario.plant.sap_near_rigid_threshold)
     if scenario.scene not in SCENES:
         raise ScenarioError(f"scene must be one of {', '.join(SCENES)}, got {scenario.scene!r}")
     _check_vector("q0", scenario.q0, NUM_JOINTS)

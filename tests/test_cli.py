@@ -106,7 +106,28 @@ BAD_INPUTS = {
         ["run", "free_motion_low", "--scenario-file", "MISSING/none.yaml"],
         "--scenario-file",
     ),
+    "unknown contact model": (
+        ["run", "free_motion_low", "--set", "plant.contact_model=foo"],
+        "plant.contact_model",
+    ),
+    "negative penetration allowance": (
+        ["run", "free_motion_low", "--set", "plant.penetration_allowance=-1"],
+        "plant.penetration_allowance",
+    ),
 }
+
+
+@pytest.mark.parametrize("command", [["run", "free_motion_low"], ["reproduce"]])
+def test_out_that_is_a_file_is_refused_before_simulating(command, tmp_path):
+    """``--out`` naming an existing file: one line, exit 2, before any simulation."""
+    target = tmp_path / "afile"
+    target.write_text("not a folder")
+    result = cli(*command, "--out", str(target), "--quiet")
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.splitlines() == [
+        f"mobile-osf: error: --out {str(target)!r} exists and is not a folder"
+    ]
+    assert target.read_text() == "not a folder"
 
 
 @pytest.mark.parametrize("case", list(BAD_INPUTS))

@@ -24,3 +24,38 @@ def test_tool_holds_still_while_the_base_translates():
     for name in ("arm_torque", "full_torque", "joint_velocity_command", "base_desired_state"):
         assert np.all(np.isfinite(log[name])), name
     assert result.metrics["status"] == "ok"
+
+
+def test_pressing_on_the_table_reads_the_setpoint_on_the_sensor_and_the_plant():
+    """force_stationary for 2 s: the pad presses 20 N down on the table. The sensor's wrench
+    (tool on environment, world) is 20 N downward within 1 N, and the plant's own contact
+    force on the tool is the same force pushing up: the physical signs, end to end."""
+    from pydrake.systems.analysis import Simulator
+
+    from diagrams.experiment import initialize_context, make_experiment
+    from diagrams.station import contact_summary
+
+    scenario = build_scenario("force_stationary", duration_s=2.0)
+    experiment = make_experiment(scenario)
+    simulator = Simulator(experiment.diagram)
+    initialize_context(experiment, simulator.get_mutable_context())
+    simulator.AdvanceTo(2.0)
+    root = simulator.get_context()
+    sensor = experiment.diagram.GetSubsystemByName("force_sensor")
+    wrench_W = sensor.GetOutputPort("wrench_tool_tip").Eval(sensor.GetMyContextFromRoot(root))
+    assert abs(wrench_W[5] - (-20.0)) < 1.0  # the tool pushes the table down
+    assert abs(wrench_W[3]) < 1.0 and abs(wrench_W[4]) < 1.0
+    plant = experiment.plant
+    results = plant.get_contact_results_output_port().Eval(plant.GetMyContextFromRoot(root))
+    assert results.num_hydroelastic_contacts() == 1
+    info = results.hydroelastic_contact_info(0)
+    force_on_M = info.F_Ac_W().translational()
+    inspector = (
+        plant.get_geometry_query_input_port().Eval(plant.GetMyContextFromRoot(root)).inspector()
+    )
+    body_M = plant.GetBodyFromFrameId(inspector.GetFrameId(info.contact_surface().id_M()))
+    force_on_tool = force_on_M if body_M.name() == "tool" else -force_on_M
+    assert abs(force_on_tool[2] - 20.0) < 1.0  # the table pushes the tool up
+    np.testing.assert_allclose(-force_on_tool, wrench_W[3:], atol=0.2)
+    magnitude, faces, _ = contact_summary(plant, plant.GetMyContextFromRoot(root))
+    assert faces > 0 and abs(magnitude - 20.0) < 1.0

@@ -116,13 +116,16 @@ def test_experiment_runs_one_second_and_reports(name, tmp_path):
     if m["moment_error_max_Nm"] is not None:
         assert name.startswith("polish_") and len(m["moment_error_max_Nm"]) == 2
 
-    # Torque within limits, in the log and in the metric.
+    # The applied torque is clipped at the limits; the metric is the command before the clip,
+    # and the scenarios never ask for more than a limit.
     limits = arm_effort_limits()
     assert len(m["torque_peak_fraction"]) == 6
     assert all(0.0 <= f <= 1.0 for f in m["torque_peak_fraction"])
     tau = result.log["arm_torque"]
     assert np.all(np.abs(tau) <= limits[:, None] * (1 + 1e-9))
-    np.testing.assert_allclose(np.abs(tau).max(axis=1) / limits, m["torque_peak_fraction"])
+    commanded = result.log["full_torque"][3:]
+    np.testing.assert_allclose(np.abs(commanded).max(axis=1) / limits, m["torque_peak_fraction"])
+    assert m["torque_saturated_fraction_of_ticks"] == 0.0
 
     assert m["base_speed_max_mps"] >= 0.0
     if not result.scenario.move_base:
