@@ -254,6 +254,11 @@ def compute_metrics(
     # is clipped by construction, so only the command can show a limit being exceeded.
     torque_peak = np.abs(logs["full_torque"][3:]).max(axis=1) / limits
     base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
+    # How far along world x and y the pad travelled while in contact: the surface covered.
+    contact_extent = None
+    if has_force and in_contact.any():
+        p_contact = np.array([X.translation()[:2] for X in poses])[in_contact]
+        contact_extent = [float(v) for v in p_contact.max(axis=0) - p_contact.min(axis=0)]
     settings = yaml_load(data=yaml_dump_typed(scenario))
     return {
         "scenario": scenario.name,
@@ -275,6 +280,7 @@ def compute_metrics(
         ),
         "singularity_floor_fraction_of_ticks": float(np.mean(diag[ix["floored"]] > 0.5)),
         "base_speed_max_mps": float(base_speed.max()),
+        "contact_extent_m": contact_extent,
         "contact_lost_s": contact_lost_s,
         "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
         "wall_s": wall_s,

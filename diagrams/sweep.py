@@ -62,6 +62,7 @@ METRIC_KEYS: dict[str, int | None] = {
     "torque_saturated_fraction_of_ticks": None,
     "singularity_floor_fraction_of_ticks": None,
     "base_speed_max_mps": None,
+    "contact_extent_m": 2,
     "contact_lost_s": None,
     "realtime_factor": None,
     "wall_s": None,
