@@ -183,4 +183,28 @@ def tool_poses(plant: MultibodyPlant, q: np.ndarray) -> list[RigidTransform]:
     return out
 
 
-__all__ = ["Experiment", "LOGGED", "NUM_JOINTS", "initialize_context", "make_experiment"]
+def task_frame_rotations(task_frame_is_tool: bool, poses: list[RigidTransform]) -> np.ndarray:
+    """R_WF at each pose (samples x 3 x 3): the tool's orientation, or identity for a task
+    in the world frame."""
+    if not task_frame_is_tool:
+        return np.broadcast_to(np.eye(3), (len(poses), 3, 3))
+    return np.array([X.rotation().matrix() for X in poses])
+
+
+def in_task_frame(R_WF: np.ndarray, vectors_W: np.ndarray) -> np.ndarray:
+    """[rot; trans] 6-vectors (6 x samples, world) re-expressed in the task frame at each
+    sample: R_WF^T applied to each 3-vector half."""
+    rot = np.einsum("nji,jn->in", R_WF, vectors_W[:3])
+    trans = np.einsum("nji,jn->in", R_WF, vectors_W[3:])
+    return np.concatenate([rot, trans])
+
+
+__all__ = [
+    "Experiment",
+    "LOGGED",
+    "NUM_JOINTS",
+    "in_task_frame",
+    "initialize_context",
+    "make_experiment",
+    "task_frame_rotations",
+]

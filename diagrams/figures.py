@@ -11,7 +11,12 @@ import numpy as np  # noqa: E402
 
 from controllers.layouts import TaskReference  # noqa: E402
 from controllers.osf_torque_controller import DIAGNOSTICS  # noqa: E402
-from diagrams.experiment import Experiment, tool_poses  # noqa: E402
+from diagrams.experiment import (  # noqa: E402
+    Experiment,
+    in_task_frame,
+    task_frame_rotations,
+    tool_poses,
+)
 
 
 def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> None:
@@ -41,15 +46,12 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     stride = max(1, q.shape[1] // 2000)
     poses = tool_poses(experiment.plant, q[:, ::stride])
     ax = axes[0, 1]
+    R_WF = task_frame_rotations(task.task_frame_is_tool, poses)
     e_R = diag[ix["erx"] : ix["erz"] + 1, ::stride]
+    e_F = in_task_frame(R_WF, np.concatenate([e_R, np.zeros_like(e_R)]))
     mask = np.asarray(task.motion_mask_F, float)
-    motion_rot = np.zeros(len(poses))
-    free_rot = np.zeros(len(poses))
-    for k, X in enumerate(poses):
-        R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
-        e_F = R_WF.T @ e_R[:, k]
-        motion_rot[k] = np.linalg.norm(e_F * mask[:3])
-        free_rot[k] = np.linalg.norm(e_F * (1.0 - mask[:3]))
+    motion_rot = np.linalg.norm(mask[:3, None] * e_F[:3], axis=0)
+    free_rot = np.linalg.norm((1.0 - mask[:3, None]) * e_F[:3], axis=0)
     t_sub = t[::stride]
     ax.plot(t_sub, np.degrees(motion_rot), color="C3", label="about motion-controlled axes")
     if (mask[:3] < 0.5).any():
@@ -85,11 +87,7 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
         # The sensor's wrench in the task frame against the reference's setpoint, as the
         # metrics take them (the controller ramps its own setpoint in after touch-down).
         desired = logs["task_reference"][s["wrench_d_F"]][axis][::stride]
-        wrench_W = logs["wrench_tool_tip"][:, ::stride]
-        measured = np.empty(len(poses))
-        for k, X in enumerate(poses):
-            R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
-            measured[k] = (R_WF.T @ wrench_W[3 * (axis // 3) : 3 * (axis // 3) + 3, k])[axis % 3]
+        measured = in_task_frame(R_WF, logs["wrench_tool_tip"][:, ::stride])[axis]
         in_contact = diag[ix["in_contact"], ::stride] > 0.5
         measured = np.where(in_contact, measured, np.nan)
         error = measured - desired

@@ -16,10 +16,16 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from controllers import osf
 from controllers.layouts import TaskReference
 from controllers.osf_torque_controller import DIAGNOSTICS
-from diagrams.experiment import Experiment, initialize_context, make_experiment, tool_poses
+from diagrams.experiment import (
+    Experiment,
+    in_task_frame,
+    initialize_context,
+    make_experiment,
+    task_frame_rotations,
+    tool_poses,
+)
 from diagrams.graph import write_graph
 from diagrams.scenario import Scenario, ScenarioError, load_scenario
 
@@ -196,15 +202,13 @@ def compute_metrics(
         pos_rms.append(r)
 
     # Errors projected on the motion-controlled axes of the task frame.
+    # |Omega e| = |mask * (R_WF^T e)| for the orthonormal R_WF of each sample.
     poses = tool_poses(experiment.plant, logs["state"][:9])
-    motion_norm = np.zeros(t.size)
-    rot_norm = np.zeros(t.size)
+    R_WF = task_frame_rotations(task.task_frame_is_tool, poses)
     mask = np.asarray(task.motion_mask_F, float)
-    for k, X in enumerate(poses):
-        R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
-        Omega, _ = osf.selection_matrices(R_WF, mask)
-        motion_norm[k] = np.linalg.norm(Omega[3:, 3:] @ e_p[:, k])
-        rot_norm[k] = np.linalg.norm(Omega[:3, :3] @ e_R[:, k])
+    e_F = in_task_frame(R_WF, np.concatenate([e_R, e_p]))
+    rot_norm = np.linalg.norm(mask[:3, None] * e_F[:3], axis=0)
+    motion_norm = np.linalg.norm(mask[3:, None] * e_F[3:], axis=0)
     motion_max, _ = _masked_stats(motion_norm, window)
     rot_max, rot_rms = _masked_stats(rot_norm, window)
 
@@ -217,13 +221,9 @@ def compute_metrics(
     if has_force and first_contact_s is not None:
         wrench_W = logs["wrench_tool_tip"]
         axis = task.wrench_axis_F
-        measured = np.zeros(t.size)
-        moments_F = np.zeros((2, t.size))
-        for k, X in enumerate(poses):
-            R_WF = X.rotation().matrix() if task.task_frame_is_tool else np.eye(3)
-            w_F = np.concatenate([R_WF.T @ wrench_W[:3, k], R_WF.T @ wrench_W[3:, k]])
-            measured[k] = w_F[axis]
-            moments_F[:, k] = w_F[:2]
+        wrench_F = in_task_frame(R_WF, wrench_W)
+        measured = wrench_F[axis]
+        moments_F = wrench_F[:2]
         desired = ref[s["wrench_d_F"]][axis]
         error = measured - desired
         switches = np.flatnonzero(np.diff(desired) != 0) + 1
