@@ -10,7 +10,6 @@ reported as one line ``mobile-osf: error: <message>`` on stderr, and nothing is 
 
 import argparse
 import contextlib
-import copy
 import math
 import sys
 from collections.abc import Iterator, Sequence
@@ -98,9 +97,9 @@ def _check_duration(duration_s: float | None) -> None:
 
 
 def _validate(scenario: Scenario) -> None:
-    """Everything make_experiment checks (ranges, IK reach, the diagram's wiring), on a copy so
-    the scenario that runs is exactly the one given."""
-    make_experiment(copy.deepcopy(scenario))
+    """Everything make_experiment checks (ranges, IK reach, the diagram's wiring); it works
+    on a copy, so the scenario that runs is exactly the one given."""
+    make_experiment(scenario)
 
 
 def make_meshcat(port: int | None) -> Meshcat:

@@ -16,7 +16,6 @@ in a hidden folder next to it and renamed at the end, so a failed sweep leaves n
 half-written.
 """
 
-import copy
 import itertools
 import json
 import math
@@ -296,7 +295,7 @@ def plan_sweep(
                 overrides=[*overrides, *sets],
                 duration_s=duration_s,
             )
-            make_experiment(copy.deepcopy(scenario))
+            make_experiment(scenario)  # builds on a copy
         except ValueError as e:  # ScenarioError, and make_experiment's checks (IK reach, ...)
             raise ScenarioError(f"{', '.join(sets)}: {e}") from None
         label = run_label(chosen)
