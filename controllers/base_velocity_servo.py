@@ -9,6 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
+from mobile_osf.controllers.checks import Config, rng
+
 FloatArray = NDArray[np.float64]
 
 BASE_DOF = 3
@@ -19,37 +21,23 @@ _CAP_RTOL = 1e-12
 
 
 @dataclass(kw_only=True)
-class BaseServoConfig:
-    """Settings of :class:`BaseVelocityServo` (caps from SPEC section 1)."""
+class BaseServoConfig(Config, prefix="base_servo"):
+    """Settings of :class:`BaseVelocityServo` (caps from SPEC section 1). Each field's
+    range is declared beside it (:func:`mobile_osf.controllers.checks.rng`);
+    ``validate(prefix)`` checks them."""
 
-    # Update period of the servo, s, > 0 (200 Hz in the paper).
-    period_s: float = 0.005
-    # Cap on the translational speed |(xdot, ydot)|, m/s, > 0.
-    max_speed_mps: float = 1.5
-    # Cap on the translational acceleration |d(xdot, ydot)/dt|, m/s^2, > 0.
-    max_accel_mps2: float = 1.5
-    # Cap on the yaw rate |thetadot|, rad/s, > 0. An assumption: neither the paper nor the
-    # XR4000's public data give one.
-    max_yaw_rate_radps: float = 1.0
-    # Cap on the yaw acceleration |d(thetadot)/dt|, rad/s^2, > 0.
-    max_yaw_accel_radps2: float = 5.0
-
-    def validate(self) -> "BaseServoConfig":
-        """Raises ValueError naming the first field that is not a finite number > 0."""
-        for name in (
-            "period_s",
-            "max_speed_mps",
-            "max_accel_mps2",
-            "max_yaw_rate_radps",
-            "max_yaw_accel_radps2",
-        ):
-            value = getattr(self, name)
-            ok = isinstance(value, int | float | np.floating | np.integer) and not isinstance(
-                value, bool
-            )
-            if not (ok and math.isfinite(value) and value > 0):
-                raise ValueError(f"base_servo.{name} must be a finite number > 0, got {value!r}")
-        return self
+    # Update period of the servo, s, in (0, 1] (200 Hz in the paper).
+    period_s: float = rng(0.005, low=0, low_open=True, high=1, unit="s")
+    # Cap on the translational speed |(xdot, ydot)|, m/s, in (0, 10] (the XR4000's driver
+    # caps it at 1.5).
+    max_speed_mps: float = rng(1.5, low=0, low_open=True, high=10, unit="m/s")
+    # Cap on the translational acceleration |d(xdot, ydot)/dt|, m/s^2, in (0, 100].
+    max_accel_mps2: float = rng(1.5, low=0, low_open=True, high=100, unit="m/s^2")
+    # Cap on the yaw rate |thetadot|, rad/s, in (0, 10]. An assumption: neither the paper
+    # nor the XR4000's public data give one.
+    max_yaw_rate_radps: float = rng(1.0, low=0, low_open=True, high=10, unit="rad/s")
+    # Cap on the yaw acceleration |d(thetadot)/dt|, rad/s^2, in (0, 100].
+    max_yaw_accel_radps2: float = rng(5.0, low=0, low_open=True, high=100, unit="rad/s^2")
 
 
 def cap_norm(vector: FloatArray, limit: float) -> tuple[FloatArray, bool]:

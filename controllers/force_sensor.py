@@ -19,7 +19,7 @@ Sign and frame conventions (SPEC section 2):
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,7 +29,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.counter_rng import CounterRng
 
 FloatArray = NDArray[np.float64]
@@ -46,52 +46,48 @@ NOISE_BLOCK = 1000
 
 
 @dataclass(kw_only=True)
-class ForceSensorConfig:
-    """Settings of :class:`ForceSensor`."""
+class ForceSensorConfig(Config, prefix="force_sensor"):
+    """Settings of :class:`ForceSensor`. Each field's range is declared beside it
+    (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)`` checks them and the
+    cutoff against the sample rate."""
 
-    # Sample period of the sensor and its filter, s, > 0 (a JR3 samples at 1 kHz or more).
-    period_s: float = 1e-3
-    # Cutoff of the first-order low-pass filter, Hz, in (0, 0.5 / period_s) (below Nyquist).
-    cutoff_hz: float = 30.0
+    # Sample period of the sensor and its filter, s, in (0, 1] (a JR3 samples at 1 kHz or
+    # more).
+    period_s: float = rng(1e-3, low=0, low_open=True, high=1, unit="s")
+    # Cutoff of the first-order low-pass filter, Hz, in (0, 1e5] and below the Nyquist
+    # frequency 0.5 / period_s.
+    cutoff_hz: float = rng(30.0, low=0, low_open=True, high=1e5, unit="Hz")
     # Standard deviation of the white Gaussian noise added to each sample, 6 values
-    # [torque N m (3), force N (3)] in S, each >= 0; all zero turns the noise off.
-    noise_std: list[float] = field(default_factory=lambda: [0.0] * WRENCH_SIZE)
-    # Constant offset of the sensor, 6 values [torque N m (3), force N (3)] in S, finite,
-    # in the outputs' sign (tool on environment): a force bias of +1 N along S z makes
-    # wrench_sensor read 1 N more along S z.
-    bias: list[float] = field(default_factory=lambda: [0.0] * WRENCH_SIZE)
+    # [torque N m (3), force N (3)] in S, each in [0, 1e3] (five times a JR3's 200 N
+    # range); all zero turns the noise off.
+    noise_std: list[float] = rng(
+        [0.0] * WRENCH_SIZE, low=0, high=1e3, unit="N m or N", size=WRENCH_SIZE
+    )
+    # Constant offset of the sensor, 6 values [torque N m (3), force N (3)] in S, each in
+    # [-1e4, 1e4], in the outputs' sign (tool on environment): a force bias of +1 N along
+    # S z makes wrench_sensor read 1 N more along S z.
+    bias: list[float] = rng(
+        [0.0] * WRENCH_SIZE, low=-1e4, high=1e4, unit="N m or N", size=WRENCH_SIZE
+    )
     # Key of the noise generator, integer in [0, 2**64): the same seed gives the same noise.
-    seed: int = 0
+    seed: int = rng(0, low=0, high=2**64, high_open=True)
     # Size of one count of the sensor's output, 6 values [torque N m (3), force N (3)] in S,
-    # each >= 0; the filtered reading is rounded to whole counts. 0 (the default) turns it
-    # off. A JR3 maps full scale to +-16384 counts: with 100/100/200 N and 5 N m ranges one
-    # count is 0.0061 N (Fx, Fy), 0.0122 N (Fz) and 3.05e-4 N m (hardware-realism notes).
-    resolution: list[float] = field(default_factory=lambda: [0.0] * WRENCH_SIZE)
+    # each in [0, 100]; the filtered reading is rounded to whole counts. 0 (the default)
+    # turns it off. A JR3 maps full scale to +-16384 counts: with 100/100/200 N and 5 N m
+    # ranges one count is 0.0061 N (Fx, Fy), 0.0122 N (Fz) and 3.05e-4 N m
+    # (hardware-realism notes).
+    resolution: list[float] = rng(
+        [0.0] * WRENCH_SIZE, low=0, high=100, unit="N m or N", size=WRENCH_SIZE
+    )
 
-    def validate(self) -> "ForceSensorConfig":
-        """Raises ValueError naming the first field out of range; returns self."""
-        period = self.period_s
-        if not (is_real(period) and math.isfinite(period) and period > 0):
-            raise ValueError(f"force_sensor.period_s must be a finite number > 0 s, got {period!r}")
-        nyquist = 0.5 / period
-        cutoff = self.cutoff_hz
-        if not (is_real(cutoff) and 0 < cutoff < nyquist):
+    def _cross_checks(self) -> None:
+        """The cutoff against the sample rate (each field already in its range)."""
+        nyquist = 0.5 / self.period_s
+        if not self.cutoff_hz < nyquist:
             raise ValueError(
-                f"force_sensor.cutoff_hz must be in (0, {nyquist:g}) Hz, got {cutoff!r}"
+                f"cutoff_hz must be in (0, {nyquist:g}) Hz, below the Nyquist frequency of "
+                f"period_s = {self.period_s:g} s, got {self.cutoff_hz!r}"
             )
-        noise = _six_finite("force_sensor.noise_std", self.noise_std)
-        if np.any(noise < 0):
-            raise ValueError(f"force_sensor.noise_std must be >= 0, got {list(self.noise_std)!r}")
-        _six_finite("force_sensor.bias", self.bias)
-        resolution = _six_finite("force_sensor.resolution", self.resolution)
-        if np.any(resolution < 0):
-            raise ValueError(f"force_sensor.resolution must be >= 0, got {list(self.resolution)!r}")
-        seed = self.seed
-        if not (isinstance(seed, int | np.integer) and not isinstance(seed, bool)) or not (
-            0 <= seed < 2**64
-        ):
-            raise ValueError(f"force_sensor.seed must be an integer in [0, 2**64), got {seed!r}")
-        return self
 
 
 def _six_finite(name: str, value: ArrayLike) -> FloatArray:

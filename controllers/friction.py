@@ -14,11 +14,12 @@ Figures: Corke's Robotics Toolbox ``mdl_puma560`` (from Corke & Armstrong-Helouv
 tabled on the motor side (the README's hardware table lists the sources).
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from mobile_osf.controllers.checks import Config, check_value, rng, span
 
 FloatArray = NDArray[np.float64]
 
@@ -49,52 +50,39 @@ for _array in (COULOMB_MOTOR_POSITIVE_NM, COULOMB_MOTOR_NEGATIVE_NM, VISCOUS_NMS
 
 
 @dataclass(kw_only=True)
-class FrictionModelConfig:
-    """Shape and size of the friction law of :func:`friction_torque`."""
+class FrictionModelConfig(Config, prefix="friction_model"):
+    """Shape and size of the friction law of :func:`friction_torque`. Each field's range is
+    declared beside it (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)``
+    checks them."""
 
-    # Multiplier on the tabled Coulomb friction (and so on the breakaway level), >= 0,
-    # finite; 1 = the toolbox's table, 0 = none.
-    coulomb_scale: float = 1.0
-    # Multiplier on the tabled viscous friction B G^2, >= 0, finite. The SDF's joint damping
+    # Multiplier on the tabled Coulomb friction (and so on the breakaway level), in [0, 10]
+    # (10: an arm ten times the table's friction, past any published PUMA figure);
+    # 1 = the toolbox's table, 0 = none.
+    coulomb_scale: float = rng(1.0, low=0, high=10)
+    # Multiplier on the tabled viscous friction B G^2, in [0, 10]. The SDF's joint damping
     # already is the tabled B G^2: a model built on that SDF must not add it again (use
     # 0 here or include_viscous=False).
-    viscous_scale: float = 1.0
-    # Breakaway (static) friction over Coulomb friction, >= 1, finite; 1 = no stiction.
+    viscous_scale: float = rng(1.0, low=0, high=10)
+    # Breakaway (static) friction over Coulomb friction, in [1, 10]; 1 = no stiction.
     # Modelling choice: 1.1-1.5 is the typical range quoted from Armstrong-Helouvry et al.'s
     # survey (Automatica 30(7), 1994; not re-checked here); the PUMA's is not tabled.
-    stiction_ratio: float = 1.3
+    stiction_ratio: float = rng(1.3, low=1, high=10)
     # Stribeck velocity: joint speed, rad/s, over which friction falls from breakaway to
-    # Coulomb (exp(-(v/vs)^2)), > 0, finite. Modelling choice. It must be several times
+    # Coulomb (exp(-(v/vs)^2)), in (0, 10] rad/s (above the joints' top speed, a few rad/s,
+    # there is no breakaway to fall from). Modelling choice. It must be several times
     # smoothing_radps or the tanh hides the breakaway peak: with smoothing 0.05 and vs 0.2
     # the peak is 1.19 x Coulomb (for stiction_ratio 1.3), with vs 0.05 there is none.
-    stribeck_velocity_radps: float = 0.2
+    stribeck_velocity_radps: float = rng(0.2, low=0, low_open=True, high=10, unit="rad/s")
     # Joint speed, rad/s, over which the sign of the friction is smoothed (tanh(v/eps)),
-    # > 0, finite. Modelling choice: as the plant's explicit force at a 1 ms step the
+    # in (0, 10] rad/s. Modelling choice: as the plant's explicit force at a 1 ms step the
     # slope at rest, breakaway / eps, must stay below about 2 x inertia / step (see
     # ArmFrictionConfig); a feed-forward in the controller uses a larger value so that
     # velocity noise near v = 0 does not flip its sign.
-    smoothing_radps: float = 0.05
-
-    def validate(self, prefix: str = "friction_model") -> "FrictionModelConfig":
-        """Raises ValueError naming the first field out of range (``prefix.field``)."""
-        _check(f"{prefix}.coulomb_scale", self.coulomb_scale, ">= 0", lambda x: x >= 0)
-        _check(f"{prefix}.viscous_scale", self.viscous_scale, ">= 0", lambda x: x >= 0)
-        _check(f"{prefix}.stiction_ratio", self.stiction_ratio, ">= 1", lambda x: x >= 1)
-        _check(
-            f"{prefix}.stribeck_velocity_radps",
-            self.stribeck_velocity_radps,
-            "> 0 rad/s",
-            lambda x: x > 0,
-        )
-        _check(f"{prefix}.smoothing_radps", self.smoothing_radps, "> 0 rad/s", lambda x: x > 0)
-        return self
+    smoothing_radps: float = rng(0.05, low=0, low_open=True, high=10, unit="rad/s")
 
 
-def _check(name: str, value: object, bound: str, ok) -> None:
-    """Raises ValueError unless ``value`` is a finite real number satisfying ``ok``."""
-    real = isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool)
-    if not (real and math.isfinite(value) and ok(value)):
-        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+# The spread of mismatch_factors: factors up to exp(2) = 7.4 either way.
+SPREAD = span(low=0, high=2)
 
 
 def friction_torque(
@@ -136,10 +124,12 @@ def mismatch_factors(seed: int, spread: float) -> FloatArray:
     as /1.2) and bounded, so ``spread`` states the worst case: every factor lies in
     [exp(-spread), exp(spread)] (which also bounds the explicit plant force's stiffness).
     The same seed gives the same factors; spread 0 gives ones. ``seed`` is an integer
-    >= 0, ``spread`` a finite number >= 0.
+    >= 0, ``spread`` a number in [0, 2].
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    _check("spread", spread, ">= 0", lambda x: x >= 0)
-    rng = np.random.default_rng(int(seed))
-    return np.exp(spread * rng.uniform(-1.0, 1.0, NUM_ARM))
+    message = check_value("spread", spread, float, SPREAD)
+    if message is not None:
+        raise ValueError(message)
+    generator = np.random.default_rng(int(seed))
+    return np.exp(spread * generator.uniform(-1.0, 1.0, NUM_ARM))

@@ -5,13 +5,13 @@ base velocity servo); the arm's six entries are discarded because the 1 kHz torq
 commands the arm.
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.controller_plant import ControllerPlant
 from mobile_osf.controllers.layouts import (
     NUM_BASE,
@@ -30,53 +30,24 @@ from mobile_osf.controllers.osf import (
 
 
 @dataclass(kw_only=True)
-class VelocityControllerConfig:
-    """Gains and rate of :class:`NullSpaceVelocityController`."""
+class VelocityControllerConfig(Config, prefix="velocity"):
+    """Gains and rate of :class:`NullSpaceVelocityController`. Each field's range is
+    declared beside it (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)``
+    checks them."""
 
     # Update period, s, in (0, 1]; 0.005 is the paper's 200 Hz base loop.
-    period_s: float = 0.005
-    # Resolved-rate gain on the tool position error, 1/s, finite, >= 0 (0: feed-forward only).
-    kp_position: float = 10.0
-    # Resolved-rate gain on the tool orientation error, 1/s, finite, >= 0.
-    kp_orientation: float = 10.0
+    period_s: float = rng(0.005, low=0.0, low_open=True, high=1.0, unit="s")
+    # Resolved-rate gain on the tool position error, 1/s, in [0, 1e3] (0: feed-forward
+    # only; far past the 200 Hz loop's stability at 1e3).
+    kp_position: float = rng(10.0, low=0.0, high=1e3, unit="1/s")
+    # Resolved-rate gain on the tool orientation error, 1/s, in [0, 1e3].
+    kp_orientation: float = rng(10.0, low=0.0, high=1e3, unit="1/s")
     # The singularity bound passed to osf_terms, used only when Jbar and N are computed
     # here (no osf_tick connected): the characteristic length, m, in (0, 10], and the
     # largest operational mass, kg, in (0, 1e6]. The same defaults as OsfGains, so the
     # law does not change when the tick is absent.
-    task_length_m: float = 0.1
-    max_task_mass_kg: float = 1000.0
-
-    def validate(self) -> "VelocityControllerConfig":
-        """Raises ValueError naming the first field out of range; returns self."""
-        _check_finite_in("period_s", self.period_s, low=0.0, high=1.0, low_open=True)
-        _check_finite_in("kp_position", self.kp_position, low=0.0)
-        _check_finite_in("kp_orientation", self.kp_orientation, low=0.0)
-        _check_finite_in("task_length_m", self.task_length_m, low=0.0, high=10.0, low_open=True)
-        _check_finite_in(
-            "max_task_mass_kg", self.max_task_mass_kg, low=0.0, high=1e6, low_open=True
-        )
-        return self
-
-
-def _check_finite_in(
-    name: str,
-    value: float,
-    *,
-    low: float,
-    high: float = math.inf,
-    low_open: bool = False,
-) -> None:
-    ok = (
-        isinstance(value, int | float)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value > low if low_open else value >= low)
-        and value <= high
-    )
-    if not ok:
-        lower = f"({low}" if low_open else f"[{low}"
-        upper = f"{high}]" if math.isfinite(high) else "inf)"
-        raise ValueError(f"{name} must be a finite number in {lower}, {upper}, got {value!r}")
+    task_length_m: float = rng(0.1, low=0.0, low_open=True, high=10.0, unit="m")
+    max_task_mass_kg: float = rng(1000.0, low=0.0, low_open=True, high=1e6, unit="kg")
 
 
 def resolved_rate_command(

@@ -11,6 +11,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from mobile_osf.controllers import osf
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import FrictionModelConfig, friction_torque
 from mobile_osf.controllers.layouts import (
     NUM_ARM,
@@ -23,49 +24,61 @@ from mobile_osf.controllers.layouts import (
 
 
 @dataclass(kw_only=True)
-class OsfGains:
-    """Gains and rates of :class:`OsfTorqueController`."""
+class OsfGains(Config, prefix="gains"):
+    """Gains and rates of :class:`OsfTorqueController`. Each field's range is declared
+    beside it (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)`` checks
+    them and the rules between fields (:meth:`_cross_checks`). Upper bounds are generous:
+    an order of magnitude or more past any value that keeps the 1 kHz loop stable, there
+    only to stop a value that means nothing (1e308) before it overflows a run."""
 
     # Update period of the torque loop, s, in (0, 0.01]; the paper's servo ran at 1 kHz.
-    period_s: float = 1e-3
-    # Natural frequency of the unit-mass motion PD, rad/s, > 0 (paper: 45).
-    wn: float = 45.0
-    # Damping ratio of the motion PD, > 0 (paper: "slightly underdamped").
-    zeta: float = 0.9
+    period_s: float = rng(1e-3, low=0, low_open=True, high=0.01, unit="s")
+    # Natural frequency of the unit-mass motion PD, rad/s, in (0, 1e4] (paper: 45; a
+    # sampled PD is unstable long before wn reaches the 1 kHz loop's 6283 rad/s).
+    wn: float = rng(45.0, low=0, low_open=True, high=1e4, unit="rad/s")
+    # Damping ratio of the motion PD, in (0, 100] (paper: "slightly underdamped").
+    zeta: float = rng(0.9, low=0, low_open=True, high=100)
     # Force PI (eq. 8) on force-controlled translational axes: proportional gain,
-    # (m/s^2)/N, >= 0; integral gain, (m/s^2)/(N s), >= 0; velocity damping, 1/s, >= 0.
-    kp_force: float = 0.05
-    ki_force: float = 3.0
-    kv_force: float = 40.0
-    # The same for moment-controlled rotational axes: (rad/s^2)/(N m), /(N m s), 1/s.
-    kp_moment: float = 40.0
-    ki_moment: float = 60.0
-    kv_moment: float = 25.0
-    # Anti-windup: |integral of force error| <= this, N s (moments: N m s), >= 0.
-    force_integral_limit: float = 2.0
-    moment_integral_limit: float = 0.2
+    # (m/s^2)/N, in [0, 1e3]; integral gain, (m/s^2)/(N s), in [0, 1e4]; velocity damping,
+    # 1/s, in [0, 1e4].
+    kp_force: float = rng(0.05, low=0, high=1e3, unit="(m/s^2)/N")
+    ki_force: float = rng(3.0, low=0, high=1e4, unit="(m/s^2)/(N s)")
+    kv_force: float = rng(40.0, low=0, high=1e4, unit="1/s")
+    # The same for moment-controlled rotational axes: (rad/s^2)/(N m), /(N m s), 1/s, each
+    # in [0, 1e4].
+    kp_moment: float = rng(40.0, low=0, high=1e4, unit="(rad/s^2)/(N m)")
+    ki_moment: float = rng(60.0, low=0, high=1e4, unit="(rad/s^2)/(N m s)")
+    kv_moment: float = rng(25.0, low=0, high=1e4, unit="1/s")
+    # Anti-windup: |integral of force error| <= this, N s in [0, 1e4] (moments: N m s in
+    # [0, 1e3]).
+    force_integral_limit: float = rng(2.0, low=0, high=1e4, unit="N s")
+    moment_integral_limit: float = rng(0.2, low=0, high=1e3, unit="N m s")
     # Contact is made above contact_on_N and lost below contact_off_N along the
-    # force-controlled translational axes (hysteresis), N, 0 <= off <= on.
-    contact_on_N: float = 2.0
-    contact_off_N: float = 0.5
-    # Out of contact the force axes approach along the desired force at this speed, m/s, >= 0.
+    # force-controlled translational axes (hysteresis), N, each in [0, 1e3] (past what
+    # the PUMA can push), off <= on.
+    contact_on_N: float = rng(2.0, low=0, high=1e3, unit="N")
+    contact_off_N: float = rng(0.5, low=0, high=1e3, unit="N")
+    # Out of contact the force axes approach along the desired force at this speed, m/s,
+    # in [0, 1] (a pad arriving faster at an unknown surface is a crash, see below).
     # The surface is unknown, so nothing slows the pad as it lands: the impact peak grows
     # with this speed (on the table, paper hardware, 20 N setpoint, 2026-12-15: true peak
     # 51 N at 0.03 m/s, 33 N at 0.02, 25 N at 0.015, 23 N at 0.01). Start the tool about a
     # centimetre above the surface.
-    approach_speed_mps: float = 0.015
+    approach_speed_mps: float = rng(0.015, low=0, high=1, unit="m/s")
     # Contact counts as made once the force has stayed above contact_on_N for this long, s,
-    # >= 0 (0: at the first sample above it): a debounce, so that a transient reading (the
-    # tool's own inertia as the arm starts to move, a noise spike) is not taken for contact.
-    contact_debounce_s: float = 0.0
+    # in [0, 1] (0: at the first sample above it): a debounce, so that a transient reading
+    # (the tool's own inertia as the arm starts to move, a noise spike) is not taken for
+    # contact.
+    contact_debounce_s: float = rng(0.0, low=0, high=1, unit="s")
     # Out of contact, the approach's acceleration along the force axes is capped at this,
-    # m/s^2, >= 0 (0: no cap). Without a cap the first tick asks kv_force * approach speed
-    # at once, and the sensor reads the tool's inertia as a contact.
-    approach_accel_mps2: float = 0.0
-    # Null space: stiffness per unit posture weight, N m/rad, >= 0, and joint damping on the
-    # arm joints, N m s/rad, >= 0. The base joints get no null torque: it is never applied.
-    null_stiffness: float = 20.0
-    null_damping: float = 1.0
+    # m/s^2, in [0, 1e3] (0: no cap). Without a cap the first tick asks kv_force * approach
+    # speed at once, and the sensor reads the tool's inertia as a contact.
+    approach_accel_mps2: float = rng(0.0, low=0, high=1e3, unit="m/s^2")
+    # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
+    # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
+    # torque: it is never applied.
+    null_stiffness: float = rng(20.0, low=0, high=1e5, unit="N m/rad")
+    null_damping: float = rng(1.0, low=0, high=1e4, unit="N m s/rad")
     # Near a singularity Lambda is bounded (osf.osf_terms): J A^-1 J^T's rotational rows are
     # scaled by task_length_m, m, in [0.01, 10], to one unit (1/kg), and its eigenvalues are
     # floored at 1 / max_task_mass_kg, kg, in [1, 1e6]: the operational mass is then at most
@@ -73,21 +86,21 @@ class OsfGains:
     # On the PUMA the scaled eigenvalues are >= 6e-3 (<= 170 kg) at every built-in start
     # pose and fall to 3e-5 at the wrist singularity (q5 = 0); the floor, 1e-3, binds for
     # |q5| below about 0.25 rad.
-    task_length_m: float = 0.1
-    max_task_mass_kg: float = 1000.0
+    task_length_m: float = rng(0.1, low=0.01, high=10, unit="m")
+    max_task_mass_kg: float = rng(1000.0, low=1, high=1e6, unit="kg")
     # Bound on the motion axes' commanded unit-mass acceleration (their part of F*), m/s^2,
     # in [0.1, 1e4]: its translational part is clipped to this norm, its rotational part to
     # max_task_accel_mps2 / task_length_m (rad/s^2); the force axes' PI is not. It binds only
     # on large errors (2.5 cm at wn = 45); with Lambda bounded it bounds their task force.
-    max_task_accel_mps2: float = 50.0
+    max_task_accel_mps2: float = rng(50.0, low=0.1, high=1e4, unit="m/s^2")
     # Torque-rate limit: each arm joint's torque may change by at most its effort limit per
     # torque_rise_s, s, in [0, 1] (0: no limit), per tick. The default and what it clips:
     # README, "The controller's limits".
-    torque_rise_s: float = 0.01
+    torque_rise_s: float = rng(0.01, low=0, high=1, unit="s")
     # Once contact is made the desired force ramps (smoothstep) from the force measured at
     # that tick (at least contact_on_N) to its setpoint over this time, s, in [0, 2] (0: a
     # step).
-    force_ramp_s: float = 0.1
+    force_ramp_s: float = rng(0.1, low=0, high=2, unit="s")
 
     @property
     def eig_floor(self) -> float:
@@ -102,41 +115,31 @@ class OsfGains:
     def kv(self) -> float:
         return 2.0 * self.zeta * self.wn
 
-    def validate(self, prefix: str = "gains") -> None:
-        """Raises ValueError naming the first field out of range."""
-        if not (math.isfinite(self.period_s) and 0 < self.period_s <= 0.01):
-            raise ValueError(f"{prefix}.period_s must be in (0, 0.01] s, got {self.period_s!r}")
-        for name in ("wn", "zeta"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{prefix}.{name} must be > 0, got {value!r}")
-        # Ranges beyond which a value no longer means what its field says (a limit that
-        # never lets the torque move, a floor that binds at every pose, a ramp that never
-        # ends within a run).
-        for name, low, high in (
-            ("task_length_m", 0.01, 10.0),
-            ("max_task_mass_kg", 1.0, 1e6),
-            ("max_task_accel_mps2", 0.1, 1e4),
-            ("torque_rise_s", 0.0, 1.0),
-            ("force_ramp_s", 0.0, 2.0),
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and low <= value <= high):
-                raise ValueError(f"{prefix}.{name} must be in [{low:g}, {high:g}], got {value!r}")
-        for name in (
-            "kp_force", "ki_force", "kv_force", "kp_moment", "ki_moment", "kv_moment",
-            "force_integral_limit", "moment_integral_limit", "contact_on_N", "contact_off_N",
-            "approach_speed_mps", "null_stiffness", "null_damping", "contact_debounce_s",
-            "approach_accel_mps2",
-        ):  # fmt: skip
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{prefix}.{name} must be >= 0, got {value!r}")
+    def _cross_checks(self) -> None:
+        """The rules between fields, after each is in its range."""
         if self.contact_off_N > self.contact_on_N:
             raise ValueError(
-                f"{prefix}.contact_off_N must be <= contact_on_N ({self.contact_on_N}), "
+                f"contact_off_N must be <= contact_on_N ({self.contact_on_N}), "
                 f"got {self.contact_off_N!r}"
             )
+        # The derived gains the law multiplies by: finite within the ranges above, checked
+        # so that a wider range can never let an overflow (wn**2 raises OverflowError) reach
+        # a run. Each names the field that sets it.
+        for source, derived, value in (
+            ("wn", "kp = wn**2", lambda: self.kp),
+            ("zeta", "kv = 2 zeta wn", lambda: self.kv),
+            (
+                "max_task_accel_mps2",
+                "max_task_accel_mps2 / task_length_m",
+                lambda: self.max_task_accel_mps2 / self.task_length_m,
+            ),
+        ):
+            try:
+                number = value()
+            except OverflowError:
+                number = math.inf
+            if not (math.isfinite(number) and abs(number) < 1e12):
+                raise ValueError(f"{source} gives {derived} = {number!r}, which must be < 1e12")
 
 
 def _compensation_model() -> FrictionModelConfig:
@@ -148,8 +151,9 @@ def _compensation_model() -> FrictionModelConfig:
 
 
 @dataclass(kw_only=True)
-class FrictionCompensationConfig:
-    """The paper's friction compensation (section 5.3), each part on or off."""
+class FrictionCompensationConfig(Config, prefix="friction_compensation"):
+    """The paper's friction compensation (section 5.3), each part on or off. Ranges are
+    declared beside the fields; ``validate(prefix)`` checks them."""
 
     # (a) Joint friction feed-forward: add -friction_torque(v) of ``joint_model`` to the arm
     # torque. The model's coefficients are its own (scale them to make the model wrong).
@@ -162,25 +166,11 @@ class FrictionCompensationConfig:
     # desired tangential velocity on the motion-controlled translational axes, smoothed
     # as v / sqrt(|v|^2 + surface_smoothing_mps^2) near zero speed.
     surface: bool = False
-    # Estimated Coulomb coefficient of the pad on the surface, >= 0 (the simulated pad has
-    # mu = 0.2 dynamic: an estimate, which need not be right).
-    mu_hat: float = 0.2
-    # Speed below which the surface feed-forward fades out, m/s, > 0.
-    surface_smoothing_mps: float = 0.005
-
-    def validate(self, prefix: str = "friction_compensation") -> None:
-        """Raises ValueError naming the first field out of range."""
-        for name in ("joint", "surface", "use_command"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{prefix}.{name} must be true or false")
-        self.joint_model.validate(f"{prefix}.joint_model")
-        if not (math.isfinite(self.mu_hat) and 0 <= self.mu_hat <= 2):
-            raise ValueError(f"{prefix}.mu_hat must be in [0, 2], got {self.mu_hat!r}")
-        if not (math.isfinite(self.surface_smoothing_mps) and self.surface_smoothing_mps > 0):
-            raise ValueError(
-                f"{prefix}.surface_smoothing_mps must be > 0 m/s, got "
-                f"{self.surface_smoothing_mps!r}"
-            )
+    # Estimated Coulomb coefficient of the pad on the surface, in [0, 2] (the simulated pad
+    # has mu = 0.2 dynamic: an estimate, which need not be right).
+    mu_hat: float = rng(0.2, low=0, high=2)
+    # Speed below which the surface feed-forward fades out, m/s, in (0, 1].
+    surface_smoothing_mps: float = rng(0.005, low=0, low_open=True, high=1, unit="m/s")
 
 
 DIAGNOSTICS = (

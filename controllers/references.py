@@ -11,12 +11,13 @@ position, velocity and acceleration are continuous and the feed-forward has no s
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.layouts import (
     NUM_JOINTS,
     PostureReference,
@@ -74,37 +75,14 @@ def _ramp(tau: float, ramp_s: float) -> tuple[float, float, float]:
     return s, ds / ramp_s, dds / (ramp_s * ramp_s)
 
 
-# ---------------------------------------------------------------------------------------
-# Validation helpers: each raises ValueError naming the field and its valid range.
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _check_number(
-    name: str, value: float, *, low: float = -math.inf, low_open: bool = False
-) -> None:
-    ok = _is_number(value) and math.isfinite(value)
-    ok = ok and (value > low if low_open else value >= low)
-    if not ok:
-        if low == -math.inf:
-            valid = "a finite number"
-        else:
-            valid = f"a finite number {'>' if low_open else '>='} {low}"
-        raise ValueError(f"{name} must be {valid}, got {value!r}")
-
-
-def _check_vector(name: str, value: list[float], size: int, *, low: float = -math.inf) -> None:
-    if len(value) != size or not all(_is_number(v) and math.isfinite(v) for v in value):
-        raise ValueError(f"{name} must be {size} finite numbers, got {value!r}")
-    if not all(v >= low for v in value):
-        raise ValueError(f"{name} entries must be >= {low}, got {value!r}")
-
-
-def _check_mask(name: str, value: list[float], size: int) -> None:
-    if len(value) != size or not all(_is_number(v) and v in (0, 1) for v in value):
-        raise ValueError(f"{name} must be {size} entries each 0 or 1, got {value!r}")
+# Bounds shared by the fields below. Positions are m in the lab (the base's floor is a few
+# metres across), angles rad; an angle beyond +-10 rad is almost surely degrees.
+_POSITION_M = {"low": -100.0, "high": 100.0, "unit": "m"}
+_PERIOD_S = {"low": 0.0, "low_open": True, "high": 1e4, "unit": "s"}
+_PHASE_RAD = {"low": -100.0, "high": 100.0, "unit": "rad"}
+# A time into a run, s: at most a day of simulated time (the longest soak is minutes).
+_TIME_S = {"low": 0.0, "high": 86400.0, "unit": "s"}
+_RAMP_S = {"low": 0.0, "high": 3600.0, "unit": "s"}
 
 
 # ---------------------------------------------------------------------------------------
@@ -112,71 +90,68 @@ def _check_mask(name: str, value: list[float], size: int) -> None:
 
 
 @dataclass(kw_only=True)
-class TaskConfig:
+class TaskConfig(Config, prefix="task"):
     """The operational-space task: a nominal tool pose, sinusoidal motion about it, and a
     square-wave force setpoint on one task-frame axis.
 
     Desired position ``p_WD(t) = p0_W + s(t) (a1 sin(2 pi tau / T1 + phi1) + a2 sin(2 pi
     tau / T2 + phi2))`` with ``tau = t - start_s`` and ``s`` the ramp; desired orientation
     ``R_WD(t) = R0 Rz(s(t) yaw_amplitude_rad sin(2 pi tau / yaw_period_s))`` (about the
-    nominal tool Z axis). Before ``start_s`` the pose is the nominal one, at rest.
+    nominal tool Z axis). Before ``start_s`` the pose is the nominal one, at rest. Each
+    field's range is declared beside it; ``validate(prefix)`` checks them and the rules
+    between fields (:meth:`_cross_checks`).
     """
 
-    # Nominal (start) tool_tip position in world, m, 3 finite values.
-    p0_W: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.9])
-    # Nominal tool_tip orientation in world, rad, Drake RollPitchYaw [roll, pitch, yaw];
-    # the default points tool +Z (out of the pad) along world -Z.
-    rpy0_W: list[float] = field(default_factory=lambda: [math.pi, 0.0, 0.0])
+    # Nominal (start) tool_tip position in world, m, 3 values in [-100, 100].
+    p0_W: list[float] = rng([0.0, 0.0, 0.9], size=3, **_POSITION_M)
+    # Nominal tool_tip orientation in world, rad, Drake RollPitchYaw [roll, pitch, yaw],
+    # each in [-10, 10] rad; the default points tool +Z (out of the pad) along world -Z.
+    rpy0_W: list[float] = rng([math.pi, 0.0, 0.0], size=3, low=-10.0, high=10.0, unit="rad")
     # 1 motion-controlled / 0 force-controlled for [rx, ry, rz, x, y, z] of the task frame.
-    motion_mask_F: list[float] = field(default_factory=lambda: [1.0] * 6)
+    motion_mask_F: list[float] = rng([1.0] * 6, size=6, choices=(0, 1))
     # False: the task frame F is the world frame; True: F is the tool frame.
     task_frame_is_tool: bool = False
     # 1 where a world component of the desired position is tracked, 0 where ignored.
-    position_mask_W: list[float] = field(default_factory=lambda: [1.0] * 3)
-    # Amplitude of the first sinusoid along world X, Y, Z, m, 3 finite values.
-    sine_amplitude_W: list[float] = field(default_factory=lambda: [0.0] * 3)
-    # Period of the first sinusoid, s, > 0.
-    sine_period_s: float = 4.0
-    # Phase of the first sinusoid at start_s, rad, finite.
-    sine_phase_rad: float = 0.0
-    # Amplitude of the second sinusoid (e.g. a Lissajous sweep in Y), m, 3 finite values.
-    sine2_amplitude_W: list[float] = field(default_factory=lambda: [0.0] * 3)
-    # Period of the second sinusoid, s, > 0.
-    sine2_period_s: float = 4.0
-    # Phase of the second sinusoid at start_s, rad, finite.
-    sine2_phase_rad: float = 0.0
-    # Amplitude of a sinusoidal rotation about the nominal tool Z axis, rad, finite.
-    yaw_amplitude_rad: float = 0.0
-    # Period of that rotation, s, > 0.
-    yaw_period_s: float = 4.0
+    position_mask_W: list[float] = rng([1.0] * 3, size=3, choices=(0, 1))
+    # Amplitude of the first sinusoid along world X, Y, Z, m, 3 values in [-100, 100].
+    sine_amplitude_W: list[float] = rng([0.0] * 3, size=3, **_POSITION_M)
+    # Period of the first sinusoid, s, in (0, 1e4].
+    sine_period_s: float = rng(4.0, **_PERIOD_S)
+    # Phase of the first sinusoid at start_s, rad, in [-100, 100].
+    sine_phase_rad: float = rng(0.0, **_PHASE_RAD)
+    # Amplitude of the second sinusoid (e.g. a Lissajous sweep in Y), m, 3 values in
+    # [-100, 100].
+    sine2_amplitude_W: list[float] = rng([0.0] * 3, size=3, **_POSITION_M)
+    # Period of the second sinusoid, s, in (0, 1e4].
+    sine2_period_s: float = rng(4.0, **_PERIOD_S)
+    # Phase of the second sinusoid at start_s, rad, in [-100, 100].
+    sine2_phase_rad: float = rng(0.0, **_PHASE_RAD)
+    # Amplitude of a sinusoidal rotation about the nominal tool Z axis, rad, in [-10, 10].
+    yaw_amplitude_rad: float = rng(0.0, low=-10.0, high=10.0, unit="rad")
+    # Period of that rotation, s, in (0, 1e4].
+    yaw_period_s: float = rng(4.0, **_PERIOD_S)
     # Axis of the force setpoint: index 0..5 into [mx, my, mz, fx, fy, fz] of F.
-    wrench_axis_F: int = 5
-    # Setpoint on that axis in the first half-cycle, N (N m for a moment axis), finite.
-    force_high_N: float = 0.0
-    # Setpoint in the second half-cycle, N or N m, finite; equal to force_high_N: constant;
-    # both 0: no force. A non-zero setpoint needs motion_mask_F[wrench_axis_F] = 0.
-    force_low_N: float = 0.0
-    # Time between switches of the square wave, s, > 0 (the paper: 2).
-    force_switch_period_s: float = 2.0
+    wrench_axis_F: int = rng(5, low=0, high=5)
+    # Setpoint on that axis in the first half-cycle, N (N m for a moment axis), in
+    # [-1e3, 1e3] (past the PUMA's strength).
+    force_high_N: float = rng(0.0, low=-1e3, high=1e3, unit="N or N m")
+    # Setpoint in the second half-cycle, N or N m, in [-1e3, 1e3]; equal to force_high_N:
+    # constant; both 0: no force. A non-zero setpoint needs motion_mask_F[wrench_axis_F] = 0.
+    force_low_N: float = rng(0.0, low=-1e3, high=1e3, unit="N or N m")
+    # Time between switches of the square wave, s, in (0, 1e4] (the paper: 2).
+    force_switch_period_s: float = rng(2.0, **_PERIOD_S)
     # Each switch moves the setpoint over this time (quintic smoothstep), s, in
     # [0, force_switch_period_s) (0: a step, the paper's). A step excites the contact's
     # lightly damped mode; a ramp over one ringing period (~40 ms on the table) does not.
-    force_switch_ramp_s: float = 0.0
-    # Time the motion and the square wave start, s, >= 0; the high setpoint holds before.
-    start_s: float = 0.0
-    # Duration of the smooth start of the motion amplitudes, s, >= 0 (0: a step).
-    ramp_s: float = 1.0
+    force_switch_ramp_s: float = rng(0.0, low=0.0, high=1e4, unit="s")
+    # Time the motion and the square wave start, s, in [0, 86400]; the high setpoint holds
+    # before.
+    start_s: float = rng(0.0, **_TIME_S)
+    # Duration of the smooth start of the motion amplitudes, s, in [0, 3600] (0: a step).
+    ramp_s: float = rng(1.0, **_RAMP_S)
 
-    def validate(self) -> "TaskConfig":
-        """Raises ValueError naming the first field out of range; returns self."""
-        _check_vector("p0_W", self.p0_W, 3)
-        _check_vector("rpy0_W", self.rpy0_W, 3)
-        _check_mask("motion_mask_F", self.motion_mask_F, 6)
-        if not isinstance(self.task_frame_is_tool, bool):
-            raise ValueError(
-                f"task_frame_is_tool must be true or false, got {self.task_frame_is_tool!r}"
-            )
-        _check_mask("position_mask_W", self.position_mask_W, 3)
+    def _cross_checks(self) -> None:
+        """The rules between fields (each field already in its range)."""
         if not self.task_frame_is_tool:
             for axis, name in enumerate("xyz"):
                 if self.position_mask_W[axis] < 0.5 and self.motion_mask_F[3 + axis] > 0.5:
@@ -186,34 +161,17 @@ class TaskConfig:
                         f"position_mask_W[{axis}] must be 1 where motion_mask_F[{3 + axis}] "
                         f"(world {name}) is motion-controlled in a world-frame task"
                     )
-        _check_vector("sine_amplitude_W", self.sine_amplitude_W, 3)
-        _check_number("sine_period_s", self.sine_period_s, low=0.0, low_open=True)
-        _check_number("sine_phase_rad", self.sine_phase_rad)
-        _check_vector("sine2_amplitude_W", self.sine2_amplitude_W, 3)
-        _check_number("sine2_period_s", self.sine2_period_s, low=0.0, low_open=True)
-        _check_number("sine2_phase_rad", self.sine2_phase_rad)
-        _check_number("yaw_amplitude_rad", self.yaw_amplitude_rad)
-        _check_number("yaw_period_s", self.yaw_period_s, low=0.0, low_open=True)
-        axis = self.wrench_axis_F
-        if not (isinstance(axis, int) and not isinstance(axis, bool) and 0 <= axis < 6):
-            raise ValueError(f"wrench_axis_F must be an integer in [0, 5], got {axis!r}")
-        _check_number("force_high_N", self.force_high_N)
-        _check_number("force_low_N", self.force_low_N)
-        _check_number("force_switch_period_s", self.force_switch_period_s, low=0.0, low_open=True)
-        _check_number("force_switch_ramp_s", self.force_switch_ramp_s, low=0.0)
         if not self.force_switch_ramp_s < self.force_switch_period_s:
             raise ValueError(
                 f"force_switch_ramp_s must be in [0, force_switch_period_s = "
                 f"{self.force_switch_period_s}) s, got {self.force_switch_ramp_s!r}"
             )
-        _check_number("start_s", self.start_s, low=0.0)
-        _check_number("ramp_s", self.ramp_s, low=0.0)
+        axis = self.wrench_axis_F
         if (self.force_high_N != 0.0 or self.force_low_N != 0.0) and self.motion_mask_F[axis] != 0:
             raise ValueError(
                 f"motion_mask_F[{axis}] must be 0 (force-controlled) when wrench_axis_F = "
                 f"{axis} has a non-zero setpoint, got {self.motion_mask_F!r}"
             )
-        return self
 
 
 class TaskReferenceSource(LeafSystem):
@@ -396,8 +354,11 @@ class TaskReferenceSource(LeafSystem):
 POSTURE_MODES = ("none", "hold", "ellipse", "facing", "ellipse_facing")
 
 
+_WEIGHT = {"low": 0.0, "high": 1e3, "unit": "1/s"}
+
+
 @dataclass(kw_only=True)
-class PostureConfig:
+class PostureConfig(Config, prefix="posture"):
     """The null-space posture ``V = 1/2 sum k_i (q_i - q_d_i)^2`` and its trajectory.
 
     Weights ``k`` by mode (joint order ``[x, y, theta, q1..q6]``):
@@ -412,50 +373,41 @@ class PostureConfig:
     - ``ellipse_facing``: both: ``k_base`` on x, y along the ellipse (a back-and-forth line
       with ``ellipse_minor_m = 0``) and ``k_facing`` on ``q[3]``, the base's yaw left to the
       facing term. It carries the arm along a long surface while the base faces the tool.
+
+    Each field's range is declared beside it; ``validate(prefix)`` checks them.
     """
 
     # One of "none", "hold", "ellipse", "facing", "ellipse_facing".
-    mode: str = "none"
-    # Posture target [x m, y m, theta rad, q1..q6 rad], 9 finite values; in ellipse mode
-    # q_d[0:2] is the ellipse's start point.
-    q_d: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
-    # Weight on base x and y (hold, ellipse), 1/s, finite, >= 0.
-    k_base: float = 2.0
-    # Weight on base theta (hold, ellipse), 1/s, finite, >= 0.
-    k_theta: float = 0.0
-    # Weight on q[3] (facing), 1/s, finite, >= 0.
-    k_facing: float = 1.0
-    # Weight on the arm joints not named above, 1/s, finite, >= 0.
-    k_arm: float = 0.0
-    # Full length of the ellipse's axis along world X, m, finite, >= 0.
-    ellipse_major_m: float = 0.40
-    # Full length of the ellipse's axis along world Y, m, finite, >= 0.
-    ellipse_minor_m: float = 0.14
-    # Time for one ellipse once up to speed, s, > 0.
-    ellipse_period_s: float = 30.0
-    # Time the ellipse starts, s, >= 0; q_d holds before.
-    ellipse_start_s: float = 0.0
-    # Duration of the phase speed's smooth ramp from 0 to 2 pi / ellipse_period_s, s, >= 0.
-    ramp_s: float = 2.0
-    # Parametric angle of the start point on the ellipse, rad, finite: 0 is the +X end of
-    # the major axis, pi/2 (default) the +Y end of the minor axis. The phase increases, so
-    # from pi/2 the base first moves along -X.
-    ellipse_start_angle_rad: float = math.pi / 2
-
-    def validate(self) -> "PostureConfig":
-        """Raises ValueError naming the first field out of range; returns self."""
-        if self.mode not in POSTURE_MODES:
-            raise ValueError(f"mode must be one of {', '.join(POSTURE_MODES)}, got {self.mode!r}")
-        _check_vector("q_d", self.q_d, NUM_JOINTS)
-        for name in ("k_base", "k_theta", "k_facing", "k_arm"):
-            _check_number(name, getattr(self, name), low=0.0)
-        _check_number("ellipse_major_m", self.ellipse_major_m, low=0.0)
-        _check_number("ellipse_minor_m", self.ellipse_minor_m, low=0.0)
-        _check_number("ellipse_period_s", self.ellipse_period_s, low=0.0, low_open=True)
-        _check_number("ellipse_start_s", self.ellipse_start_s, low=0.0)
-        _check_number("ramp_s", self.ramp_s, low=0.0)
-        _check_number("ellipse_start_angle_rad", self.ellipse_start_angle_rad)
-        return self
+    mode: str = rng("none", choices=POSTURE_MODES)
+    # Posture target [x m, y m, theta rad, q1..q6 rad], 9 values in [-100, 100]; in ellipse
+    # mode q_d[0:2] is the ellipse's start point.
+    q_d: list[float] = rng(
+        [0.0] * NUM_JOINTS, size=NUM_JOINTS, low=-100.0, high=100.0, unit="m or rad"
+    )
+    # Weight on base x and y (hold, ellipse), 1/s, in [0, 1e3] (a weight past the 200 Hz
+    # velocity loop's rate only makes it ring).
+    k_base: float = rng(2.0, **_WEIGHT)
+    # Weight on base theta (hold, ellipse), 1/s, in [0, 1e3].
+    k_theta: float = rng(0.0, **_WEIGHT)
+    # Weight on q[3] (facing), 1/s, in [0, 1e3].
+    k_facing: float = rng(1.0, **_WEIGHT)
+    # Weight on the arm joints not named above, 1/s, in [0, 1e3].
+    k_arm: float = rng(0.0, **_WEIGHT)
+    # Full length of the ellipse's axis along world X, m, in [0, 100].
+    ellipse_major_m: float = rng(0.40, low=0.0, high=100.0, unit="m")
+    # Full length of the ellipse's axis along world Y, m, in [0, 100].
+    ellipse_minor_m: float = rng(0.14, low=0.0, high=100.0, unit="m")
+    # Time for one ellipse once up to speed, s, in (0, 1e5].
+    ellipse_period_s: float = rng(30.0, low=0.0, low_open=True, high=1e5, unit="s")
+    # Time the ellipse starts, s, in [0, 86400]; q_d holds before.
+    ellipse_start_s: float = rng(0.0, **_TIME_S)
+    # Duration of the phase speed's smooth ramp from 0 to 2 pi / ellipse_period_s, s, in
+    # [0, 3600].
+    ramp_s: float = rng(2.0, **_RAMP_S)
+    # Parametric angle of the start point on the ellipse, rad, in [-100, 100]: 0 is the +X
+    # end of the major axis, pi/2 (default) the +Y end of the minor axis. The phase
+    # increases, so from pi/2 the base first moves along -X.
+    ellipse_start_angle_rad: float = rng(math.pi / 2, **_PHASE_RAD)
 
 
 def posture_weights(config: PostureConfig) -> np.ndarray:

@@ -51,7 +51,7 @@ from pydrake.systems.primitives import (
 )
 
 from mobile_osf.controllers.base_velocity_servo import BASE_DOF, BaseServoConfig, servo_step
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, is_real, rng
 from mobile_osf.controllers.force_sensor import low_pass_coefficient
 
 BASE_JOINT_NAMES = ("x", "y", "theta")
@@ -67,110 +67,74 @@ def _require(ok: bool, name: str, valid: str, value: object) -> None:
 
 
 @dataclass(kw_only=True)
-class BaseDriveConfig:
+class BaseDriveConfig(Config, prefix="base_drive"):
     """Settings of the XR4000's onboard drive (:class:`BaseDrive`, :func:`add_base_drive`,
-    :func:`add_base_disturbance`, :func:`apply_drive_limits`)."""
+    :func:`add_base_disturbance`, :func:`apply_drive_limits`). Each field's range is
+    declared beside it (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)``
+    checks them and the watchdog against the tick. The ramp's caps share the ranges of
+    BaseServoConfig, whose settings they become (:meth:`servo_config`)."""
 
-    # Tick of the base computer's command handling and trajectory ramp, s, finite > 0.
+    # Tick of the base computer's command handling and trajectory ramp, s, in (0, 1].
     # Modelling choice: the project's 200 Hz base rate; the controller's rate is not
     # sourced (CARMEN's daemon only re-sends every 0.1 s).
-    period_s: float = 0.005
-    # Translational acceleration of the ramp (2-norm of (xdot, ydot)), m/s^2, finite > 0.
+    period_s: float = rng(0.005, low=0, low_open=True, high=1, unit="s")
+    # Translational acceleration of the ramp (2-norm of (xdot, ydot)), m/s^2, in (0, 100].
     # CARMEN xr4000.h XR4000_T_ACCEL = 1500 mm/s^2.
-    accel_mps2: float = 1.5
-    # Yaw acceleration of the ramp, rad/s^2, finite > 0. CARMEN XR4000_R_ACCEL = 5000 mrad/s^2.
-    yaw_accel_radps2: float = 5.0
-    # Cap on the translational speed (2-norm), m/s, finite > 0. CARMEN XR4000_MAX_TV =
+    accel_mps2: float = rng(1.5, low=0, low_open=True, high=100, unit="m/s^2")
+    # Yaw acceleration of the ramp, rad/s^2, in (0, 100]. CARMEN XR4000_R_ACCEL =
+    # 5000 mrad/s^2.
+    yaw_accel_radps2: float = rng(5.0, low=0, low_open=True, high=100, unit="rad/s^2")
+    # Cap on the translational speed (2-norm), m/s, in (0, 10]. CARMEN XR4000_MAX_TV =
     # 1500 mm/s (carmen_xr4000_set_velocity clamps each axis, and only from above;
     # servo_step caps the norm, keeping the direction).
-    max_speed_mps: float = 1.5
-    # Cap on the yaw rate, rad/s, finite > 0. CARMEN XR4000_MAX_RV = 500 mrad/s (the notes'
+    max_speed_mps: float = rng(1.5, low=0, low_open=True, high=10, unit="m/s")
+    # Cap on the yaw rate, rad/s, in (0, 10]. CARMEN XR4000_MAX_RV = 500 mrad/s (the notes'
     # software limit; carmen_xr4000_set_velocity in xr4000_control.c actually clamps rv
     # with XR4000_MAX_TV, i.e. 1.5 rad/s).
-    max_yaw_rate_radps: float = 0.5
+    max_yaw_rate_radps: float = rng(0.5, low=0, low_open=True, high=10, unit="rad/s")
     # Time constant of the drive's velocity loop tracking the ramped velocity, s, in (0, 1]:
     # the plant's PD base actuators get kd = M_ii / lag_s (M_ii the robot's inertia on that
     # joint at the start pose), so the base lags its setpoint by lag_s and yields to forces
     # (the arm's reaction, the floor) in the same measure. Modelling choice
     # (hardware-realism notes: 20-100 ms, not sourced).
-    lag_s: float = 0.05
+    lag_s: float = rng(0.05, low=0, low_open=True, high=1, unit="s")
     # Watchdog: with no NEW command for this long the target velocity becomes zero and the
-    # base brakes along its ramp until a new command arrives; s, >= period_s, or inf to
-    # disable. Modelling choice: CARMEN has the limp timeout in ms (Nclient.h N_Timer) but
-    # sets no value; its daemon resets the motion timer every 0.1 s, so a timeout must be
-    # longer than that; 0.5 s is five such intervals.
-    limp_timeout_s: float = 0.5
-    # Effort limit of each translational base actuator (x, y), N, finite > 0. Modelling
+    # base brakes along its ramp until a new command arrives; s, in (0, 3600] and >=
+    # period_s, or inf to disable (an hour: past any run; inf says "off" plainly).
+    # Modelling choice: CARMEN has the limp timeout in ms (Nclient.h N_Timer) but sets no
+    # value; its daemon resets the motion timer every 0.1 s, so a timeout must be longer
+    # than that; 0.5 s is five such intervals.
+    limp_timeout_s: float = rng(0.5, low=0, low_open=True, high=3600, unit="s", inf_ok=True)
+    # Effort limit of each translational base actuator (x, y), N, in (0, 1e5]. Modelling
     # choice: about 2.9 m/s^2 on the ~210 kg robot, twice the ramp, leaving margin for
     # the disturbance.
-    drive_force_N: float = 600.0
-    # Effort limit of the yaw actuator (theta), N m, finite > 0. Modelling choice.
-    drive_torque_Nm: float = 150.0
+    drive_force_N: float = rng(600.0, low=0, low_open=True, high=1e5, unit="N")
+    # Effort limit of the yaw actuator (theta), N m, in (0, 1e5]. Modelling choice.
+    drive_torque_Nm: float = rng(150.0, low=0, low_open=True, high=1e5, unit="N m")
     # Standard deviation of the caster-scrub / wheel-slip force on each of x and y at the
-    # base speed disturbance_speed_mps, N, finite >= 0 (0 turns it off). Modelling choice.
-    disturbance_force_std_N: float = 20.0
+    # base speed disturbance_speed_mps, N, in [0, 1e4] (0 turns it off). Modelling choice.
+    disturbance_force_std_N: float = rng(20.0, low=0, high=1e4, unit="N")
     # Standard deviation of the disturbance moment about the yaw axis at that speed, N m,
-    # finite >= 0. Modelling choice.
-    disturbance_torque_std_Nm: float = 5.0
+    # in [0, 1e4]. Modelling choice.
+    disturbance_torque_std_Nm: float = rng(5.0, low=0, high=1e4, unit="N m")
     # Casters scrub and wheels slip only while rolling: the disturbance scales with the
     # wheel speed |(xdot, ydot)| + 0.3 m |thetadot| (0.3 m: the footprint radius), reaching
-    # the stds above at this speed, m/s, finite > 0. Zero at rest. Modelling choice.
-    disturbance_speed_mps: float = 0.2
-    # Cutoff of the disturbance's first-order low-pass, Hz, finite > 0 and below the
+    # the stds above at this speed, m/s, in (0, 10]. Zero at rest. Modelling choice.
+    disturbance_speed_mps: float = rng(0.2, low=0, low_open=True, high=10, unit="m/s")
+    # Cutoff of the disturbance's first-order low-pass, Hz, in (0, 1e4] and below the
     # Nyquist frequency of the disturbance's sample period (checked by
     # add_base_disturbance). Modelling choice.
-    disturbance_bandwidth_hz: float = 5.0
+    disturbance_bandwidth_hz: float = rng(5.0, low=0, low_open=True, high=1e4, unit="Hz")
     # Seed of the disturbance, integer in [0, 2**32): the same seed gives the same force.
-    seed: int = 0
+    seed: int = rng(0, low=0, high=_SEED_LIMIT, high_open=True)
 
-    def validate(self, prefix: str = "base_drive") -> "BaseDriveConfig":
-        """Raises ValueError naming the first field out of range (``prefix.field``);
-        returns self."""
-        for name in (
-            "period_s",
-            "accel_mps2",
-            "yaw_accel_radps2",
-            "max_speed_mps",
-            "max_yaw_rate_radps",
-            "drive_force_N",
-            "drive_torque_Nm",
-            "disturbance_bandwidth_hz",
-            "disturbance_speed_mps",
-        ):
-            value = getattr(self, name)
-            _require(
-                is_real(value) and math.isfinite(value) and value > 0,
-                f"{prefix}.{name}",
-                "a finite number > 0",
-                value,
+    def _cross_checks(self) -> None:
+        """The watchdog against the tick (each field already in its range)."""
+        if self.limp_timeout_s < self.period_s:
+            raise ValueError(
+                f"limp_timeout_s must be >= period_s ({self.period_s:g} s), or inf to disable "
+                f"the watchdog, got {self.limp_timeout_s!r}"
             )
-        lag = self.lag_s
-        _require(is_real(lag) and 0 < lag <= 1, f"{prefix}.lag_s", "in (0, 1] s", lag)
-        timeout = self.limp_timeout_s
-        _require(
-            is_real(timeout) and not math.isnan(timeout) and timeout >= self.period_s,
-            f"{prefix}.limp_timeout_s",
-            f">= period_s ({self.period_s:g} s), or inf to disable the watchdog",
-            timeout,
-        )
-        for name in ("disturbance_force_std_N", "disturbance_torque_std_Nm"):
-            value = getattr(self, name)
-            _require(
-                is_real(value) and math.isfinite(value) and value >= 0,
-                f"{prefix}.{name}",
-                "a finite number >= 0",
-                value,
-            )
-        seed = self.seed
-        _require(
-            isinstance(seed, int | np.integer)
-            and not isinstance(seed, bool)
-            and 0 <= seed < _SEED_LIMIT,
-            f"{prefix}.seed",
-            "an integer in [0, 2**32)",
-            seed,
-        )
-        return self
 
     def servo_config(self) -> BaseServoConfig:
         """The ramp's caps as the :func:`servo_step` settings."""

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
+from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.graph import write_graph
 from mobile_osf.diagrams.run import RunResult, build_scenario, run, scenario_names
@@ -114,8 +115,11 @@ def _fmt(value: object) -> str:
 
 
 def _check_duration(duration_s: float | None) -> None:
-    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
-        raise ScenarioError(f"--duration must be > 0 s, got {duration_s!r}")
+    """--duration within the range declared for Scenario.duration_s."""
+    if duration_s is not None:
+        message = check_value("--duration", duration_s, float, range_of(Scenario, "duration_s"))
+        if message is not None:
+            raise ScenarioError(message)
 
 
 def _validate(scenario: Scenario) -> None:

@@ -18,7 +18,7 @@ both; all agree to 5e-14 rad/s.
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,7 +26,7 @@ from pydrake.symbolic import MakeVectorVariable, floor
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import LinearSystem, SymbolicVectorSystem
 
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.force_sensor import low_pass_coefficient
 
 FloatArray = NDArray[np.float64]
@@ -36,52 +36,44 @@ NUM_ARM = 6
 
 
 @dataclass(kw_only=True)
-class EncoderConfig:
-    """Settings of the arm's encoders and velocity estimate (:class:`ArmEncoders`)."""
+class EncoderConfig(Config, prefix="encoders"):
+    """Settings of the arm's encoders and velocity estimate (:class:`ArmEncoders`). Each
+    field's range is declared beside it (:func:`mobile_osf.controllers.checks.rng`);
+    ``validate(prefix)`` checks them and the cutoff against the sample rate."""
 
-    # Encoder counts per degree of joint angle, joints 1-6, 6 finite numbers > 0. From a
+    # Encoder counts per degree of joint angle, joints 1-6, 6 numbers in (0, 1e12]. From a
     # 1990 usenet post on the PUMA's Unimation controller (medium confidence; see
-    # hardware-realism.md): about 0.7-1.6e-4 rad per count.
-    counts_per_degree: list[float] = field(
-        default_factory=lambda: [173.92, 239.59, 149.18, 211.21, 199.79, 106.51]
+    # hardware-realism.md): about 0.7-1.6e-4 rad per count. Far finer counts (1e9) stand
+    # for exact angles; the bound keeps the count of |q| <= 100 rad (5.7e15 at 1e12)
+    # below 2**53 ~ 9e15, where a double still holds whole counts.
+    counts_per_degree: list[float] = rng(
+        [173.92, 239.59, 149.18, 211.21, 199.79, 106.51],
+        low=0,
+        low_open=True,
+        high=1e12,
+        unit="counts/deg",
+        size=NUM_ARM,
     )
     # Cutoff of the first-order low-pass on the backward-difference velocity, Hz, in
-    # (0, 0.5 / period_s). Modelling choice: the 45 rad/s (zeta 0.9) motion PD crosses over
-    # near 85 rad/s (14 Hz) with 74 deg of phase margin on ideal velocity; through this
-    # filter and the difference's half-sample delay it keeps 54 deg at 40 Hz (40 at 20 Hz,
-    # 63 at 80 Hz; the controller's own delay and hold not counted), while each count's
-    # 0.07-0.16 rad/s jump enters the estimate scaled by a = 0.22: noise std 0.005-0.011
-    # rad/s (twice that at 80 Hz). Time constant 4.0 ms.
-    velocity_cutoff_hz: float = 40.0
-    # Sample period of the encoders and the estimate, s, finite > 0: the arm computer's
+    # (0, 1e5] and below the Nyquist frequency 0.5 / period_s. Modelling choice: the
+    # 45 rad/s (zeta 0.9) motion PD crosses over near 85 rad/s (14 Hz) with 74 deg of phase
+    # margin on ideal velocity; through this filter and the difference's half-sample delay
+    # it keeps 54 deg at 40 Hz (40 at 20 Hz, 63 at 80 Hz; the controller's own delay and
+    # hold not counted), while each count's 0.07-0.16 rad/s jump enters the estimate scaled
+    # by a = 0.22: noise std 0.005-0.011 rad/s (twice that at 80 Hz). Time constant 4.0 ms.
+    velocity_cutoff_hz: float = rng(40.0, low=0, low_open=True, high=1e5, unit="Hz")
+    # Sample period of the encoders and the estimate, s, in (0, 1]: the arm computer's
     # servo tick (1 kHz).
-    period_s: float = 1e-3
+    period_s: float = rng(1e-3, low=0, low_open=True, high=1, unit="s")
 
-    def validate(self, prefix: str = "encoders") -> "EncoderConfig":
-        """Raises ValueError naming the first field out of range; returns self."""
-        period = self.period_s
-        if not (is_real(period) and math.isfinite(period) and period > 0):
-            raise ValueError(f"{prefix}.period_s must be a finite number > 0 s, got {period!r}")
-        nyquist = 0.5 / period
-        cutoff = self.velocity_cutoff_hz
-        if not (is_real(cutoff) and 0 < cutoff < nyquist):
+    def _cross_checks(self) -> None:
+        """The cutoff against the sample rate (each field already in its range)."""
+        nyquist = 0.5 / self.period_s
+        if not self.velocity_cutoff_hz < nyquist:
             raise ValueError(
-                f"{prefix}.velocity_cutoff_hz must be in (0, {nyquist:g}) Hz, got {cutoff!r}"
+                f"velocity_cutoff_hz must be in (0, {nyquist:g}) Hz, below the Nyquist "
+                f"frequency of period_s = {self.period_s:g} s, got {self.velocity_cutoff_hz!r}"
             )
-        counts = self.counts_per_degree
-        try:
-            array = np.asarray(counts, dtype=np.float64)
-        except (TypeError, ValueError):
-            array = None
-        if (
-            array is None
-            or array.shape != (NUM_ARM,)
-            or not np.all(np.isfinite(array) & (array > 0))
-        ):
-            raise ValueError(
-                f"{prefix}.counts_per_degree must be {NUM_ARM} finite numbers > 0, got {counts!r}"
-            )
-        return self
 
 
 def counts_per_radian(config: EncoderConfig) -> FloatArray:

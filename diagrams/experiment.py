@@ -82,12 +82,13 @@ class Experiment:
         return station_plant(self.diagram.GetSubsystemByName("station"))
 
 
-def resolve_initial_configuration(scenario: Scenario) -> Scenario:
+def resolve_initial_configuration(scenario: Scenario, *, validated: bool = False) -> Scenario:
     """With ``solve_q0``, replaces the arm joints of ``q0`` by an IK solution that puts the
-    tool at the task's nominal pose (base fixed at ``q0[:3]``, ``q0`` as the seed)."""
+    tool at the task's nominal pose (base fixed at ``q0[:3]``, ``q0`` as the seed). The
+    scenario is validated unless ``validated`` says the caller just did."""
     if not scenario.solve_q0:
         return scenario
-    model = make_controller_plant(scenario)
+    model = make_controller_plant(scenario, validated=validated)
     task = scenario.task
     R_WT = RollPitchYaw(task.rpy0_W).ToRotationMatrix().matrix()
     q_seed = np.asarray(scenario.q0, float)
@@ -238,14 +239,15 @@ def _add_base_command(
 def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Experiment:
     """Builds the experiment's Diagram (named after the scenario) with its logs. The
     argument is not modified: the returned Experiment holds the scenario as used (IK-solved
-    q0, posture target)."""
+    q0, posture target). The scenario is validated here, once, for everything built from it
+    (the station and the controller's model do not check it again)."""
     validate_scenario(scenario)
-    scenario = resolve_initial_configuration(copy.deepcopy(scenario))
+    scenario = resolve_initial_configuration(copy.deepcopy(scenario), validated=True)
     _fill_defaults_from_q0(scenario)
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, validated=True))
     plant = station_plant(station)
-    model = make_controller_plant(scenario)
+    model = make_controller_plant(scenario, validated=True)
     initializers: list[Callable[[Context], None]] = []
     sensor = builder.AddNamedSystem("force_sensor", ForceSensor(plant, scenario.force_sensor))
     torque = builder.AddNamedSystem(

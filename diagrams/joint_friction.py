@@ -8,14 +8,14 @@ model has too; this system adds only the real arm's departure from it, so the si
 differs from any model by its per-joint mismatch factors.
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import (
+    SPREAD,
     VISCOUS_NMS,
     FrictionModelConfig,
     friction_torque,
@@ -27,58 +27,41 @@ NUM_BASE = 3
 
 
 @dataclass(kw_only=True)
-class ArmFrictionConfig:
-    """Friction on the arm joints of the simulated plant (the real arm's, not a model's)."""
+class ArmFrictionConfig(Config, prefix="arm_friction"):
+    """Friction on the arm joints of the simulated plant (the real arm's, not a model's).
+    Each field's range is declared beside it (:func:`mobile_osf.controllers.checks.rng`);
+    ``validate(prefix)`` checks them."""
 
     # True: apply it; False (default): the plant has only its viscous joint damping B G^2.
     enabled: bool = False
     # Multiplier on the tabled Coulomb friction and with it the breakaway level (breakaway =
-    # stiction_ratio x scale x Coulomb), >= 0 (0.5: a better-maintained arm). The viscous
-    # part is not scaled: it stays the SDF's B G^2 times the mismatch factor.
-    scale: float = 1.0
-    # Breakaway over Coulomb friction, >= 1 (1: no stiction). Modelling choice: 1.1-1.5 is
-    # the typical range quoted from Armstrong-Helouvry et al.'s survey (Automatica 30(7),
-    # 1994; not re-checked here); the PUMA's own ratio is not tabled.
-    stiction_ratio: float = 1.3
-    # Joint speed over which friction falls from breakaway to Coulomb, rad/s, > 0.
+    # stiction_ratio x scale x Coulomb), in [0, 10] (0.5: a better-maintained arm). The
+    # viscous part is not scaled: it stays the SDF's B G^2 times the mismatch factor.
+    scale: float = rng(1.0, low=0, high=10)
+    # Breakaway over Coulomb friction, in [1, 10] (1: no stiction). Modelling choice:
+    # 1.1-1.5 is the typical range quoted from Armstrong-Helouvry et al.'s survey
+    # (Automatica 30(7), 1994; not re-checked here); the PUMA's own ratio is not tabled.
+    stiction_ratio: float = rng(1.3, low=1, high=10)
+    # Joint speed over which friction falls from breakaway to Coulomb, rad/s, in (0, 10].
     # Modelling choice; it must be several times smoothing_radps or the tanh hides the
     # peak (0.2 with smoothing 0.05: peak 1.19 x Coulomb at 0.11 rad/s).
-    stribeck_velocity_radps: float = 0.2
-    # Joint speed over which the friction rises to its full value (tanh), rad/s, > 0. The
-    # friction is explicit at the plant's step, its slope at rest breakaway / smoothing:
-    # the arm chatters once that exceeds about 2 x inertia / step. Measured at 1 ms (scale
-    # 1.22, stiction 1.3, default q0, joint 1 ~4.8 kg m^2): steady at 0.01, chatter at
-    # 0.005; joint 1's worst pose (2.2 kg m^2) doubles that limit. 0.05 keeps a margin >= 2.5.
-    smoothing_radps: float = 0.05
+    stribeck_velocity_radps: float = rng(0.2, low=0, low_open=True, high=10, unit="rad/s")
+    # Joint speed over which the friction rises to its full value (tanh), rad/s, in
+    # (0, 10]. The friction is explicit at the plant's step, its slope at rest breakaway /
+    # smoothing: the arm chatters once that exceeds about 2 x inertia / step. Measured at
+    # 1 ms (scale 1.22, stiction 1.3, default q0, joint 1 ~4.8 kg m^2): steady at 0.01,
+    # chatter at 0.005; joint 1's worst pose (2.2 kg m^2) doubles that limit. 0.05 keeps a
+    # margin >= 2.5.
+    smoothing_radps: float = rng(0.05, low=0, low_open=True, high=10, unit="rad/s")
     # Half-width of the log-uniform spread of the real arm's per-joint friction around the
-    # tabled values, >= 0: each joint's friction (Coulomb, breakaway and viscous) is the
-    # table's times a factor in [exp(-spread), exp(spread)]. Modelling choice: published
-    # PUMA 560 friction figures disagree widely and friction drifts with temperature and
-    # wear; 0.2 is a factor of up to 1.22 either way. 0: the arm is exactly the table.
-    mismatch_spread: float = 0.2
+    # tabled values, in [0, 2]: each joint's friction (Coulomb, breakaway and viscous) is
+    # the table's times a factor in [exp(-spread), exp(spread)] (up to 7.4 at 2).
+    # Modelling choice: published PUMA 560 friction figures disagree widely and friction
+    # drifts with temperature and wear; 0.2 is a factor of up to 1.22 either way. 0: the
+    # arm is exactly the table.
+    mismatch_spread: float = rng(0.2, low=SPREAD.low, high=SPREAD.high)
     # Key of the factors' generator, integer in [0, 2**64): same seed, same arm.
-    seed: int = 0
-
-    def validate(self, prefix: str = "arm_friction") -> "ArmFrictionConfig":
-        """Raises ValueError naming the first field out of range."""
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"{prefix}.enabled must be true or false, got {self.enabled!r}")
-        scale = self.scale
-        if not (is_real(scale) and math.isfinite(scale) and scale >= 0):
-            raise ValueError(f"{prefix}.scale must be a finite number >= 0, got {scale!r}")
-        # The other fields of the law keep their names in FrictionModelConfig.
-        self.friction_model().validate(prefix)
-        spread = self.mismatch_spread
-        if not (is_real(spread) and math.isfinite(spread) and spread >= 0):
-            raise ValueError(
-                f"{prefix}.mismatch_spread must be a finite number >= 0, got {spread!r}"
-            )
-        seed = self.seed
-        if not (isinstance(seed, int | np.integer) and not isinstance(seed, bool)) or not (
-            0 <= seed < 2**64
-        ):
-            raise ValueError(f"{prefix}.seed must be an integer in [0, 2**64), got {seed!r}")
-        return self
+    seed: int = rng(0, low=0, high=2**64, high_open=True)
 
     def friction_model(self) -> FrictionModelConfig:
         """The friction law's settings, before the mismatch factors (``scale`` becomes

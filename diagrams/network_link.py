@@ -12,13 +12,12 @@ jitter, may be held up by a stall (Nagle's algorithm with delayed ACKs), arrives
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, is_real, rng
 from mobile_osf.controllers.counter_rng import CounterRng
 
 FloatArray = NDArray[np.float64]
@@ -46,63 +45,44 @@ _STALL_STREAM = 1
 
 
 @dataclass(kw_only=True)
-class LinkDirectionConfig:
-    """Settings of one direction of the arm-base link (:class:`NetworkLink`)."""
+class LinkDirectionConfig(Config, prefix="link"):
+    """Settings of one direction of the arm-base link (:class:`NetworkLink`). Each field's
+    range is declared beside it (:func:`mobile_osf.controllers.checks.rng`);
+    ``validate(prefix)`` checks them."""
 
-    # One-way transport delay, s, finite, >= 0. Modelling choice (notes: 1-10 ms, not sourced).
-    delay_s: float = 0.005
+    # One-way transport delay, s, in [0, 10] (a link slower than that is down, not slow).
+    # Modelling choice (notes: 1-10 ms, not sourced).
+    delay_s: float = rng(0.005, low=0, high=10, unit="s")
     # Extra delay of each message, uniform in [0, jitter_s], drawn from the link's seed and
-    # the message's index, s, finite, >= 0. Modelling choice (not sourced).
-    jitter_s: float = 0.002
-    # Mean rate of random stalls, Hz (1/s), finite, >= 0; 0 turns them off. Each slot of
+    # the message's index, s, in [0, 10]. Modelling choice (not sourced).
+    jitter_s: float = rng(0.002, low=0, high=10, unit="s")
+    # Mean rate of random stalls, Hz (1/s), in [0, 1e3]; 0 turns them off. Each slot of
     # receive_period_s from t = 0 starts one with probability stall_rate_hz *
-    # receive_period_s (a Bernoulli approximation of a Poisson process), which NetworkLink
-    # requires to be <= 1. Modelling choice (notes: rare stalls as the stress case).
-    stall_rate_hz: float = 0.0
-    # Length of every stall window, random or injected, s, finite, >= 0; 0 makes stalls
+    # receive_period_s (a Bernoulli approximation of a Poisson process), which must be
+    # <= 1 (LinkConfig and NetworkLink check it). Modelling choice (notes: rare stalls as
+    # the stress case).
+    stall_rate_hz: float = rng(0.0, low=0, high=1e3, unit="Hz")
+    # Length of every stall window, random or injected, s, in [0, 3600]; 0 makes stalls
     # empty. Nagle's algorithm with delayed ACKs stalls a small-message stream up to ~200 ms
     # (notes); the length itself is a modelling choice (notes: 40-200 ms).
-    stall_s: float = 0.2
-    # Start times of extra stalls (fault injection), s, each finite and >= 0, each stall_s
-    # long, in any order; empty for none.
-    stalls_at_s: list[float] = field(default_factory=list)
-
-    def validate(self, prefix: str) -> Self:
-        """Raises ValueError naming the first field out of range as ``prefix.field``;
-        returns self."""
-        for name, unit in (
-            ("delay_s", "s"),
-            ("jitter_s", "s"),
-            ("stall_rate_hz", "Hz"),
-            ("stall_s", "s"),
-        ):
-            value = getattr(self, name)
-            if not (is_real(value) and math.isfinite(value) and value >= 0):
-                raise ValueError(
-                    f"{prefix}.{name} must be a finite number >= 0 {unit}, got {value!r}"
-                )
-        starts = self.stalls_at_s
-        if not isinstance(starts, list | tuple):
-            raise ValueError(f"{prefix}.stalls_at_s must be a list of times in s, got {starts!r}")
-        for i, start in enumerate(starts):
-            if not (is_real(start) and math.isfinite(start) and start >= 0):
-                raise ValueError(
-                    f"{prefix}.stalls_at_s[{i}] must be a finite number >= 0 s, got {start!r}"
-                )
-        return self
+    stall_s: float = rng(0.2, low=0, high=3600, unit="s")
+    # Start times of extra stalls (fault injection), s, each in [0, 86400] (a day of
+    # simulated time), each stall_s long, in any order, at most 10000; empty for none.
+    stalls_at_s: list[float] = rng([], low=0, high=86400, unit="s", max_size=10_000)
 
 
 @dataclass(kw_only=True)
-class LinkConfig:
+class LinkConfig(Config, prefix="link"):
     """The arm-base link, both directions: the control runs on the arm's computer (the
     paper), the velocity command crosses to the base's computer and the base's odometry
-    comes back."""
+    comes back. Each field's range is declared beside it; ``validate(prefix)`` checks them
+    and each direction's stall rate against the receiver's tick."""
 
     # True: both directions go through a NetworkLink; False: the ideal, instantaneous link.
     enabled: bool = False
-    # Tick of the receiving computers, on which messages are delivered, s, > 0: a Linux 2.4
-    # kernel ran its timers at HZ = 100 (hardware-realism notes).
-    receive_period_s: float = 0.01
+    # Tick of the receiving computers, on which messages are delivered, s, in (0, 1]: a
+    # Linux 2.4 kernel ran its timers at HZ = 100 (hardware-realism notes).
+    receive_period_s: float = rng(0.01, low=0, low_open=True, high=1, unit="s")
     # Arm's computer -> base's computer: the base velocity command.
     command: LinkDirectionConfig = field(default_factory=LinkDirectionConfig)
     # Base's computer -> arm's computer: the base's odometry.
@@ -110,33 +90,19 @@ class LinkConfig:
     # True: between deliveries the arm's computer predicts the base pose from the last
     # odometry velocity (q + v (t - t_sent)), a compensation; False: it uses the last pose.
     predict_base_state: bool = False
-    # Key of the jitter and stall draws, integer in [0, 2**64); the odometry direction uses
-    # seed + 1.
-    seed: int = 0
+    # Key of the jitter and stall draws, integer in [0, 2**64 - 1); the odometry direction
+    # uses seed + 1.
+    seed: int = rng(0, low=0, high=2**64 - 1, high_open=True)
 
-    def validate(self, prefix: str = "link") -> Self:
-        """Raises ValueError naming the first field out of range; returns self."""
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"{prefix}.enabled must be true or false, got {self.enabled!r}")
-        if not isinstance(self.predict_base_state, bool):
-            raise ValueError(f"{prefix}.predict_base_state must be true or false")
-        value = self.receive_period_s
-        if not (is_real(value) and math.isfinite(value) and 0 < value <= 1):
-            raise ValueError(f"{prefix}.receive_period_s must be in (0, 1] s, got {value!r}")
-        if not (_is_seed(self.seed) and self.seed < 2**64 - 1):
-            raise ValueError(
-                f"{prefix}.seed must be an integer in [0, 2**64 - 1), got {self.seed!r}"
-            )
-        self.command.validate(f"{prefix}.command")
-        self.odometry.validate(f"{prefix}.odometry")
+    def _cross_checks(self) -> None:
+        """Each direction's stall rate against the receiver's tick."""
         for name in ("command", "odometry"):
             rate = getattr(self, name).stall_rate_hz
-            if rate * value > 1:
+            if rate * self.receive_period_s > 1:
                 raise ValueError(
-                    f"{prefix}.{name}.stall_rate_hz must be <= 1 / receive_period_s "
-                    f"({1 / value:g} Hz), got {rate!r}"
+                    f"{name}.stall_rate_hz must be <= 1 / receive_period_s "
+                    f"({1 / self.receive_period_s:g} Hz), got {rate!r}"
                 )
-        return self
 
 
 def _is_seed(value: object) -> bool:

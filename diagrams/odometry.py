@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from mobile_osf.controllers.base_velocity_servo import BASE_DOF
-from mobile_osf.controllers.checks import is_real
+from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.counter_rng import CounterRng
 
 FloatArray = NDArray[np.float64]
@@ -32,46 +32,26 @@ _SCALE_STREAM = 1
 
 
 @dataclass(kw_only=True)
-class OdometryConfig:
+class OdometryConfig(Config, prefix="odometry"):
     """Settings of :class:`Odometry`. The error figures are modelling choices: no source
-    gives the XR4000's odometry accuracy (hardware-realism notes)."""
+    gives the XR4000's odometry accuracy (hardware-realism notes). Each field's range is
+    declared beside it (:func:`mobile_osf.controllers.checks.rng`); ``validate(prefix)``
+    checks them."""
 
-    # Sample period of the odometry, s, finite > 0 (the base computer's 200 Hz tick).
-    period_s: float = 0.005
+    # Sample period of the odometry, s, in (0, 1] (the base computer's 200 Hz tick).
+    period_s: float = rng(0.005, low=0, low_open=True, high=1, unit="s")
     # Standard deviation of the fractional scale error of each body axis [x, y, yaw],
     # drawn once per run from the seed; unitless, in [0, 0.1]. Modelling choice.
-    scale_error_std: float = 0.01
+    scale_error_std: float = rng(0.01, low=0, high=_SCALE_STD_MAX)
     # Slip: standard deviation of the position random walk per axis (x, y), per square
-    # root of the distance the base centre travelled, m / sqrt(m), finite >= 0. Modelling
-    # choice.
-    slip_std_m_per_sqrt_m: float = 0.005
-    # Heading random walk per square root of distance travelled, rad / sqrt(m), finite
-    # >= 0. Modelling choice.
-    heading_drift_std_rad_per_sqrt_m: float = 0.002
+    # root of the distance the base centre travelled, m / sqrt(m), in [0, 1] (1: a metre
+    # lost per metre driven). Modelling choice.
+    slip_std_m_per_sqrt_m: float = rng(0.005, low=0, high=1, unit="m/sqrt(m)")
+    # Heading random walk per square root of distance travelled, rad / sqrt(m), in [0, 1].
+    # Modelling choice.
+    heading_drift_std_rad_per_sqrt_m: float = rng(0.002, low=0, high=1, unit="rad/sqrt(m)")
     # Key of the error generator, integer in [0, 2**64): the same seed, the same errors.
-    seed: int = 0
-
-    def validate(self, prefix: str = "odometry") -> "OdometryConfig":
-        """Raises ValueError naming the first field out of range (``prefix.field``);
-        returns self."""
-        period = self.period_s
-        if not (is_real(period) and math.isfinite(period) and period > 0):
-            raise ValueError(f"{prefix}.period_s must be a finite number > 0 s, got {period!r}")
-        scale = self.scale_error_std
-        if not (is_real(scale) and 0 <= scale <= _SCALE_STD_MAX):
-            raise ValueError(
-                f"{prefix}.scale_error_std must be in [0, {_SCALE_STD_MAX:g}], got {scale!r}"
-            )
-        for name in ("slip_std_m_per_sqrt_m", "heading_drift_std_rad_per_sqrt_m"):
-            value = getattr(self, name)
-            if not (is_real(value) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{prefix}.{name} must be a finite number >= 0, got {value!r}")
-        seed = self.seed
-        if not (isinstance(seed, int | np.integer) and not isinstance(seed, bool)) or not (
-            0 <= seed < 2**64
-        ):
-            raise ValueError(f"{prefix}.seed must be an integer in [0, 2**64), got {seed!r}")
-        return self
+    seed: int = rng(0, low=0, high=2**64, high_open=True)
 
 
 def _philox(seed: int, tick: int, stream: int) -> np.random.Generator:

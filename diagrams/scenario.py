@@ -1,7 +1,9 @@
 """Typed scenario: everything a run is made of, loaded from YAML over defaults.
 
 Scenarios are read with ``pydrake.common.yaml.yaml_load_typed``, so an unknown key is an
-error; :func:`validate_scenario` then checks sizes and ranges and names the bad field.
+error; :func:`validate_scenario` then checks every field against the range declared beside
+it (``rng(...)``: :mod:`mobile_osf.controllers.checks`) and names the bad field. A loaded
+scenario is validated once, at load; the builders validate a Scenario made in code.
 
 The dataclass defaults are the ideal hardware (exact state, no delays, no friction). A
 hardware profile (``hardware: ideal | paper``) is a YAML layer of its own
@@ -11,7 +13,6 @@ overridable.
 
 import copy
 import dataclasses
-import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,17 @@ from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from mobile_osf.controllers.base_velocity_servo import BaseServoConfig
+from mobile_osf.controllers.checks import (
+    Config,
+    Leaf,
+    check_config,
+    check_value,
+    leaves,
+    rng,
+    span,
+    struct,
+    text,
+)
 from mobile_osf.controllers.force_sensor import ForceSensorConfig
 from mobile_osf.controllers.null_space_velocity_controller import VelocityControllerConfig
 from mobile_osf.controllers.osf_torque_controller import FrictionCompensationConfig, OsfGains
@@ -52,29 +64,30 @@ def _default_plant_config() -> MultibodyPlantConfig:
 
 
 @dataclass(kw_only=True)
-class BaseActuatorConfig:
+class BaseActuatorConfig(Config, prefix="base_actuator"):
     """The base's PD-controlled actuators, used as velocity loops (p = 0)."""
 
-    # Velocity gain of the x and y actuators, N s/m, > 0. Implicit in the plant's solver, so
-    # stiff gains stay stable.
-    kd_translation: float = 2.0e4
-    # Velocity gain of the theta actuator, N m s/rad, > 0.
-    kd_rotation: float = 2.0e3
-
-
-@dataclass(kw_only=True)
-class ControllerModelConfig:
-    """How the controller's own model of the robot differs from the simulated one."""
-
-    # "diagonal": the base contributes only diag(m, m, I_zz about the yaw axis) to the
-    # joint-space inertia, as in the paper; "full": the base's inertia as simulated.
-    base_inertia: str = "diagonal"
-    # Scale on the base (chassis) mass in the controller's model, > 0; 1 is the true mass.
-    base_mass_scale: float = 1.0
+    # Velocity gain of the x and y actuators, N s/m, in (0, 1e7]. Implicit in the plant's
+    # solver, so stiff gains stay stable.
+    kd_translation: float = rng(2.0e4, low=0, low_open=True, high=1e7, unit="N s/m")
+    # Velocity gain of the theta actuator, N m s/rad, in (0, 1e6].
+    kd_rotation: float = rng(2.0e3, low=0, low_open=True, high=1e6, unit="N m s/rad")
 
 
 BASE_INERTIA_MODES = ("diagonal", "full")
 STILL_BASE_LAWS = ("arm", "full")
+
+
+@dataclass(kw_only=True)
+class ControllerModelConfig(Config, prefix="controller_model"):
+    """How the controller's own model of the robot differs from the simulated one."""
+
+    # "diagonal": the base contributes only diag(m, m, I_zz about the yaw axis) to the
+    # joint-space inertia, as in the paper; "full": the base's inertia as simulated.
+    base_inertia: str = rng("diagonal", choices=BASE_INERTIA_MODES)
+    # Scale on the base (chassis) mass in the controller's model, in (0, 100]; 1 is the
+    # true mass.
+    base_mass_scale: float = rng(1.0, low=0, low_open=True, high=100)
 
 
 @dataclass(kw_only=True)
@@ -108,39 +121,77 @@ class EncoderSection(EncoderConfig):
 # A pose with the pad resting on the canopy's crown, facing it from -Y (see README).
 DEFAULT_Q0 = [0.0, -0.72, 1.5707963267948966, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
 
+# A time into a run or a run's length, s: at most a day of simulated time (the longest
+# run, the soak, is minutes; --duration 1e308 must not start simulating).
+MAX_DURATION_S = 86400.0
+
 
 @dataclass(kw_only=True)
-class MetricsConfig:
+class MetricsConfig(Config, prefix="metrics"):
     """Evaluation windows of metrics.json."""
 
-    # Metrics ignore the first settle_s seconds (after first contact, for force metrics), s, >= 0.
-    settle_s: float = 1.0
-    # Force metrics also ignore this long after each setpoint switch, s, >= 0; the step
-    # overshoot (force_step_overshoot_fraction) is taken within it.
-    switch_settle_s: float = 0.5
+    # Metrics ignore the first settle_s seconds (after first contact, for force metrics), s,
+    # in [0, 86400].
+    settle_s: float = rng(1.0, low=0, high=MAX_DURATION_S, unit="s")
+    # Force metrics also ignore this long after each setpoint switch, s, in [0, 86400]; the
+    # step overshoot (force_step_overshoot_fraction) is taken within it.
+    switch_settle_s: float = rng(0.5, low=0, high=MAX_DURATION_S, unit="s")
+
+
+ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
+ALLOWED_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+ALLOWED_SURFACES = ("polygon", "triangle")
+
+# The ranges of Drake's MultibodyPlantConfig fields (a struct of Drake's, so they are
+# declared here, where the Scenario uses it).
+PLANT_RANGES = {
+    # At most 1 ms: the 1 kHz torque loop's period.
+    "time_step": span(low=0, low_open=True, high=1e-3, unit="s"),
+    # Drake's default is 1 mm; at 1 m the pad would sink through the table unopposed.
+    "penetration_allowance": span(low=0, low_open=True, high=1, unit="m"),
+    # Drake's default is 1e-4 m/s; above 1 m/s every sliding contact would stick.
+    "stiction_tolerance": span(low=0, low_open=True, high=1, unit="m/s"),
+    "contact_model": span(choices=ALLOWED_CONTACT_MODELS),
+    # Approximations that honour PD-controlled actuators ('tamsi' ignores them).
+    "discrete_contact_approximation": span(choices=ALLOWED_APPROXIMATIONS),
+    # Drake: dimensionless, typically in [0, 1] (its default, 1, is used); larger values
+    # are allowed there but uncommon.
+    "sap_near_rigid_threshold": span(low=0, low_open=True, high=100),
+    "contact_surface_representation": span(choices=ALLOWED_SURFACES),
+}
+
+# Joint positions [x m, y m, theta rad, q1..q6 rad]: the lab is metres across, and an angle
+# past 100 rad is not a configuration anyone means.
+_JOINT_POSITIONS = {"low": -100.0, "high": 100.0, "unit": "m or rad", "size": NUM_JOINTS}
+# Joint velocities [m/s, rad/s]: the base tops out at 1.5 m/s, the PUMA's joints at a few rad/s.
+_JOINT_VELOCITIES = {"low": -100.0, "high": 100.0, "unit": "m/s or rad/s", "size": NUM_JOINTS}
 
 
 @dataclass(kw_only=True)
-class Scenario:
+class Scenario(Config):
     """One simulated run: plant, scene, initial state, the station's settings, the
-    controllers' gains and rates, and the task."""
+    controllers' gains and rates, and the task.
+
+    Every field declares its valid values beside it (``rng(...)``, or its section's
+    class); :func:`validate_scenario` checks them all and the rules between sections
+    (:meth:`_cross_checks`)."""
 
     # Name of the run (the scenario it came from), used for the diagram and output folder.
-    name: str = ""
+    name: str = text("")
     # The hardware the run simulates: "ideal" (these dataclass defaults: exact state, no
     # delays, no friction) or "paper" (the lab's non-idealities, diagrams/profiles.yaml).
     # The built-in scenarios default to "paper".
-    hardware: str = "ideal"
+    hardware: str = rng("ideal", choices=HARDWARE_PROFILES)
 
-    # MultibodyPlant settings; time_step in (0, 1e-3] s, a discrete approximation that
-    # honours PD actuators (lagged, sap or similar).
-    plant: MultibodyPlantConfig = field(default_factory=_default_plant_config)
+    # MultibodyPlant settings (ranges: PLANT_RANGES); time_step in (0, 1e-3] s, a discrete
+    # approximation that honours PD actuators (lagged, sap or similar).
+    plant: MultibodyPlantConfig = struct(_default_plant_config, **PLANT_RANGES)
     # Environment: "canopy", "table" or "empty".
-    scene: str = "canopy"
-    # Initial positions [x m, y m, theta rad, q1..q6 rad], 9 values.
-    q0: list[float] = field(default_factory=lambda: list(DEFAULT_Q0))
-    # Initial velocities, 9 values, SI units.
-    v0: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
+    scene: str = rng("canopy", choices=tuple(SCENES))
+    # Initial positions [x m, y m, theta rad, q1..q6 rad], 9 values in [-100, 100].
+    q0: list[float] = rng(DEFAULT_Q0, **_JOINT_POSITIONS)
+    # Initial velocities, 9 values in [-100, 100], SI units.
+    v0: list[float] = rng([0.0] * NUM_JOINTS, **_JOINT_VELOCITIES)
     base_actuator: BaseActuatorConfig = field(default_factory=BaseActuatorConfig)
     # Friction on the simulated arm's joints (never in the controller's model).
     arm_friction: ArmFrictionConfig = field(default_factory=ArmFrictionConfig)
@@ -154,8 +205,8 @@ class Scenario:
         default_factory=FrictionCompensationConfig
     )
     controller_model: ControllerModelConfig = field(default_factory=ControllerModelConfig)
-    # Simulated time, s, > 0.
-    duration_s: float = 2.0
+    # Simulated time, s, in (0, 86400].
+    duration_s: float = rng(2.0, low=0, low_open=True, high=MAX_DURATION_S, unit="s")
     # True: replace q0's arm joints by IK so the tool starts at task.p0_W / task.rpy0_W
     # (base fixed at q0[:3]); False: use q0 as given.
     solve_q0: bool = False
@@ -168,7 +219,7 @@ class Scenario:
     # six joints (the paper's stand-alone PUMA); "full", the 9-joint law as with a moving
     # base (the base then simply commanded zero velocity), so that a moving-vs-still
     # comparison changes only the base's motion.
-    still_base_law: str = "arm"
+    still_base_law: str = rng("arm", choices=STILL_BASE_LAWS)
     gains: OsfGains = field(default_factory=OsfGains)
     velocity: VelocityControllerConfig = field(default_factory=VelocityControllerConfig)
     base_servo: BaseServoConfig = field(default_factory=BaseServoConfig)
@@ -177,109 +228,38 @@ class Scenario:
     posture: PostureConfig = field(default_factory=PostureConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
-
-ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
-ALLOWED_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
-ALLOWED_SURFACES = ("polygon", "triangle")
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ScenarioError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-def _check_vector(name: str, value: list[float], size: int) -> None:
-    if len(value) != size:
-        raise ScenarioError(f"{name} must have {size} values, got {len(value)}")
-    if not all(math.isfinite(v) for v in value):
-        raise ScenarioError(f"{name} must be finite, got {value!r}")
-
-
-def validate_scenario(scenario: Scenario) -> Scenario:
-    """Checks sizes and ranges; raises ScenarioError naming the first bad field."""
-    step = scenario.plant.time_step
-    if not (math.isfinite(step) and 0 < step <= 1e-3):
-        raise ScenarioError(f"plant.time_step must be in (0, 0.001] s, got {step!r}")
-    if scenario.plant.discrete_contact_approximation not in ALLOWED_APPROXIMATIONS:
-        raise ScenarioError(
-            "plant.discrete_contact_approximation must be one of "
-            f"{', '.join(ALLOWED_APPROXIMATIONS)}, got "
-            f"{scenario.plant.discrete_contact_approximation!r}"
-        )
-    if scenario.plant.contact_model not in ALLOWED_CONTACT_MODELS:
-        raise ScenarioError(
-            f"plant.contact_model must be one of {', '.join(ALLOWED_CONTACT_MODELS)}, got "
-            f"{scenario.plant.contact_model!r}"
-        )
-    if scenario.plant.contact_surface_representation not in ALLOWED_SURFACES:
-        raise ScenarioError(
-            "plant.contact_surface_representation must be one of "
-            f"{', '.join(ALLOWED_SURFACES)}, got {scenario.plant.contact_surface_representation!r}"
-        )
-    _check_positive("plant.penetration_allowance", scenario.plant.penetration_allowance)
-    _check_positive("plant.stiction_tolerance", scenario.plant.stiction_tolerance)
-    _check_positive("plant.sap_near_rigid_threshold", scenario.plant.sap_near_rigid_threshold)
-    if scenario.hardware not in HARDWARE_PROFILES:
-        raise ScenarioError(
-            f"hardware must be one of {', '.join(HARDWARE_PROFILES)}, got {scenario.hardware!r}"
-        )
-    if scenario.still_base_law not in STILL_BASE_LAWS:
-        raise ScenarioError(
-            f"still_base_law must be one of {', '.join(STILL_BASE_LAWS)}, got "
-            f"{scenario.still_base_law!r}"
-        )
-    if scenario.scene not in SCENES:
-        raise ScenarioError(f"scene must be one of {', '.join(SCENES)}, got {scenario.scene!r}")
-    _check_vector("q0", scenario.q0, NUM_JOINTS)
-    _check_vector("v0", scenario.v0, NUM_JOINTS)
-    _check_positive("base_actuator.kd_translation", scenario.base_actuator.kd_translation)
-    _check_positive("base_actuator.kd_rotation", scenario.base_actuator.kd_rotation)
-    if scenario.controller_model.base_inertia not in BASE_INERTIA_MODES:
-        raise ScenarioError(
-            "controller_model.base_inertia must be one of "
-            f"{', '.join(BASE_INERTIA_MODES)}, got {scenario.controller_model.base_inertia!r}"
-        )
-    _check_positive("controller_model.base_mass_scale", scenario.controller_model.base_mass_scale)
-    _check_positive("duration_s", scenario.duration_s)
-    for name in ("settle_s", "switch_settle_s"):
-        value = getattr(scenario.metrics, name)
-        if not (math.isfinite(value) and value >= 0):
-            raise ScenarioError(f"metrics.{name} must be >= 0, got {value!r}")
-    try:
-        scenario.arm_friction.validate()
-        scenario.gains.validate("gains")
-        scenario.base_drive.validate("base_drive")
-        scenario.link.validate("link")
-        scenario.odometry.validate("odometry")
-        scenario.encoders.validate("encoders")
-        scenario.friction_compensation.validate("friction_compensation")
-        for name in ("base_drive", "odometry", "encoders"):
-            if not isinstance(getattr(scenario, name).enabled, bool):
-                raise ValueError(f"{name}.enabled must be true or false")
-        if scenario.base_drive.enabled and scenario.link.enabled:
+    def _cross_checks(self) -> None:
+        """The rules between sections (each field already in its range)."""
+        drive, link = self.base_drive, self.link
+        if drive.enabled:
+            # The disturbance is sampled at the plant's step (add_base_disturbance).
+            nyquist = 0.5 / self.plant.time_step
+            if not drive.disturbance_bandwidth_hz < nyquist:
+                raise ValueError(
+                    f"base_drive.disturbance_bandwidth_hz must be below the Nyquist frequency "
+                    f"{nyquist:g} Hz of plant.time_step, got {drive.disturbance_bandwidth_hz!r}"
+                )
+        if drive.enabled and link.enabled:
             # A healthy link delivers a command at least this often: a watchdog shorter
             # than that trips on every gap and the base never does its task.
             gap = (
-                scenario.link.receive_period_s
-                + scenario.link.command.jitter_s
-                + max(scenario.velocity.period_s, scenario.base_drive.period_s)
+                link.receive_period_s
+                + link.command.jitter_s
+                + max(self.velocity.period_s, drive.period_s)
             )
-            timeout = scenario.base_drive.limp_timeout_s
+            timeout = drive.limp_timeout_s
             if timeout <= gap:
                 raise ValueError(
                     f"base_drive.limp_timeout_s must be > {gap:g} s (the longest gap between "
                     f"commands on a healthy link), got {timeout!r}"
                 )
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
-    for prefix in ("velocity", "base_servo", "force_sensor", "task", "posture"):
-        try:
-            getattr(scenario, prefix).validate()
-        except ValueError as e:
-            message = str(e)
-            raise ScenarioError(
-                message if message.startswith(prefix + ".") else f"{prefix}.{message}"
-            ) from None
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Checks every field of ``scenario`` against its declared range (recursively, one
+    walker: :func:`mobile_osf.controllers.checks.check_config`) and the rules between
+    fields; raises ScenarioError naming the first bad field. Returns the scenario."""
+    check_config(scenario, error=ScenarioError)
     return scenario
 
 
@@ -295,20 +275,36 @@ def _is_number(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def check_yaml_fields(raw: object, schema: type, path: str = "") -> None:
+def _schema_ranges(schema: type) -> dict[str, Leaf]:
+    """The declared leaves of a dataclass schema by name (a struct's come from its parent)."""
+    return {leaf.name: leaf for leaf in leaves(schema)} if dataclasses.is_dataclass(schema) else {}
+
+
+def _within(leaf: Leaf | None) -> str:
+    """`` in [low, high] unit`` of a declared number, else nothing."""
+    spec = leaf.spec if leaf is not None else None
+    return f" in {spec.interval()}" if spec is not None and spec.low is not None else ""
+
+
+def check_yaml_fields(
+    raw: object, schema: type, path: str = "", declared: dict[str, Leaf] | None = None
+) -> None:
     """Walks untyped YAML against ``schema``; raises ScenarioError naming the first field
-    that is unknown or of the wrong kind (Drake's own messages do not say where)."""
+    that is unknown or of the wrong kind (Drake's own messages do not say where), with its
+    declared range. ``declared``: the leaves of a struct (from its parent's field)."""
     fields = _schema_fields(schema)
     if fields is None:
         return
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path or 'scenario'} must be a mapping, got {raw!r}")
+    declared = _schema_ranges(schema) if declared is None else declared
     for key, value in raw.items():
         name = f"{path}.{key}" if path else str(key)
         if key not in fields:
             known = ", ".join(sorted(fields))
             raise ScenarioError(f"unknown field {name!r} (known here: {known})")
         kind = fields[key]
+        leaf = declared.get(key)
         origin = typing.get_origin(kind)
         if kind is float and not _is_number(value):
             hint = ""
@@ -328,18 +324,24 @@ def check_yaml_fields(raw: object, schema: type, path: str = "") -> None:
                     )
                 except ValueError:
                     pass
-            raise ScenarioError(f"{name} must be a number, got {value!r}{hint}")
+            raise ScenarioError(f"{name} must be a number{_within(leaf)}, got {value!r}{hint}")
         if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-            raise ScenarioError(f"{name} must be an integer, got {value!r}")
+            raise ScenarioError(f"{name} must be an integer{_within(leaf)}, got {value!r}")
         if kind is bool and not isinstance(value, bool):
             raise ScenarioError(f"{name} must be true or false, got {value!r}")
         if kind is str and not isinstance(value, str):
-            raise ScenarioError(f"{name} must be a string, got {value!r}")
+            spec = leaf.spec if leaf is not None else None
+            valid = spec.interval() if spec is not None and spec.choices else "a string"
+            raise ScenarioError(f"{name} must be {valid}, got {value!r}")
         if origin is list and typing.get_args(kind) == (float,):
             if not (isinstance(value, list) and all(_is_number(v) for v in value)):
-                raise ScenarioError(f"{name} must be a list of numbers, got {value!r}")
+                message = check_value(name, value, kind, leaf.spec if leaf else None)
+                raise ScenarioError(message or f"{name} must be a list of numbers, got {value!r}")
         if _schema_fields(kind) is not None:
-            check_yaml_fields(value, kind, name)
+            sub = None
+            if leaf is not None and leaf.fields:
+                sub = {f.name: f for f in leaf.fields}
+            check_yaml_fields(value, kind, name, sub)
 
 
 @dataclass(frozen=True)

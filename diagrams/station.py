@@ -91,6 +91,7 @@ def make_station(
     meshcat: Meshcat | None = None,
     *,
     arm_pd_gains: tuple[float, float] | None = None,
+    validated: bool = False,
 ) -> Diagram:
     """The simulated robot and scene as a Diagram named ``station``.
 
@@ -109,8 +110,12 @@ def make_station(
     (implicit, as the base's) and exports their ``arm_desired_state`` input ([q1..q6;
     v1..v6]); ``arm_torque`` is then a feed-forward added to the PD. Without it (the
     default) the arm takes torque only. The benchmark uses it to run the plant alone.
+
+    The scenario is validated (:func:`validate_scenario`) unless ``validated`` says the
+    caller just did (make_experiment validates once for everything it builds).
     """
-    validate_scenario(scenario)
+    if not validated:
+        validate_scenario(scenario)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     parser = Parser(plant)
@@ -214,13 +219,15 @@ def diagonal_base_inertia(M_BBo_B: SpatialInertia) -> SpatialInertia:
     return SpatialInertia.MakeFromCentralInertia(mass, p_new, RotationalInertia(Ixx, Iyy, Izz_axis))
 
 
-def make_controller_plant(scenario: Scenario) -> ControllerPlant:
+def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> ControllerPlant:
     """The robot model the controllers compute with (no scene, no contact, no SceneGraph).
 
     Built from the same model files as the station; ``scenario.controller_model`` chooses
     the base inertia (``diagonal`` as in the paper, or ``full``) and a base mass scale.
+    The scenario is validated unless ``validated`` says the caller just did.
     """
-    validate_scenario(scenario)
+    if not validated:
+        validate_scenario(scenario)
     plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
     robot = models.add_mobile_puma(plant, parser)

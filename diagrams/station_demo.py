@@ -13,7 +13,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from mobile_osf.diagrams.ik import solve_tool_pose
-from mobile_osf.diagrams.scenario import Scenario
+from mobile_osf.diagrams.scenario import Scenario, validate_scenario
 from mobile_osf.diagrams.station import (
     contact_summary,
     make_controller_plant,
@@ -60,10 +60,12 @@ def hold_target(scenario: Scenario, model) -> np.ndarray:
 
 def make_station_demo(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
     """Station + a joint PD with gravity compensation holding the tool pressed
-    PRESS_DEPTH_M into whatever is under its pose at ``scenario.q0``."""
+    PRESS_DEPTH_M into whatever is under its pose at ``scenario.q0``. The scenario is
+    validated once, here."""
+    validate_scenario(scenario)
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, meshcat))
-    model = make_controller_plant(scenario)
+    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, validated=True))
+    model = make_controller_plant(scenario, validated=True)
     n = NUM_JOINTS
     hold = builder.AddNamedSystem(
         "hold",

@@ -51,10 +51,10 @@ def servo_with_command(config: BaseServoConfig, command) -> tuple[BaseVelocitySe
 )
 @pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf])
 def test_bad_config_raises_naming_the_field(field: str, value: float) -> None:
-    """Every field must be a finite number > 0; the error names the field and the range,
-    from validate() and from the constructor."""
+    """Every field must be a finite number > 0 (and below its upper bound); the error names
+    the field and the range, from validate() and from the constructor."""
     config = BaseServoConfig(**{field: value})
-    message = rf"base_servo\.{field} must be a finite number > 0"
+    message = rf"^base_servo\.{field} must be in \(0, \d+\] \S+, got {value!r}$"
     with pytest.raises(ValueError, match=message):
         config.validate()
     with pytest.raises(ValueError, match=message):

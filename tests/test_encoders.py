@@ -62,21 +62,21 @@ def test_ports_period_and_no_direct_feedthrough() -> None:
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("period_s", 0.0, "must be a finite number > 0"),
-        ("period_s", math.nan, "must be a finite number > 0"),
-        ("velocity_cutoff_hz", 0.0, r"must be in \(0, 500\) Hz"),
-        ("velocity_cutoff_hz", 500.0, r"must be in \(0, 500\) Hz"),
-        ("velocity_cutoff_hz", True, r"must be in \(0, 500\) Hz"),
-        ("counts_per_degree", [100.0] * 5, "must be 6 finite numbers > 0"),
-        ("counts_per_degree", [100.0] * 5 + [-1.0], "must be 6 finite numbers > 0"),
-        ("counts_per_degree", [100.0] * 5 + [math.inf], "must be 6 finite numbers > 0"),
-        ("counts_per_degree", ["a"] * 6, "must be 6 finite numbers > 0"),
+        ("period_s", 0.0, r" must be in \(0, 1\] s, got 0.0"),
+        ("period_s", math.nan, r" must be in \(0, 1\] s, got nan"),
+        ("velocity_cutoff_hz", 0.0, r" must be in \(0, 1e5\] Hz, got 0.0"),
+        ("velocity_cutoff_hz", 500.0, r" must be in \(0, 500\) Hz"),
+        ("velocity_cutoff_hz", True, r" must be a number in \(0, 1e5\] Hz, got True"),
+        ("counts_per_degree", [100.0] * 5, r" must be 6 numbers, each in \(0, 1e12\]"),
+        ("counts_per_degree", [100.0] * 5 + [-1.0], r"\[5\] must be in \(0, 1e12\]"),
+        ("counts_per_degree", [100.0] * 5 + [math.inf], r"\[5\] must be in \(0, 1e12\]"),
+        ("counts_per_degree", ["a"] * 6, r"\[0\] must be a number in \(0, 1e12\]"),
     ],
 )
 def test_bad_config_names_the_field(field: str, value, message: str) -> None:
     """validate() and the constructor reject it naming ``encoders.<field>`` and the range."""
     config = EncoderConfig(**{field: value})
-    with pytest.raises(ValueError, match=rf"^encoders\.{field} {message}"):
+    with pytest.raises(ValueError, match=rf"^encoders\.{field}{message}"):
         config.validate()
     with pytest.raises(ValueError, match=rf"^encoders\.{field}"):
         ArmEncoders(config)

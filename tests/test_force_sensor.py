@@ -94,14 +94,19 @@ def outputs(dut: ForceSensor, context: Context) -> tuple[np.ndarray, np.ndarray]
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"period_s": 0.0}, r"force_sensor\.period_s must be a finite number > 0"),
+        ({"period_s": 0.0}, r"force_sensor\.period_s must be in \(0, 1\] s, got 0.0"),
         ({"period_s": math.nan}, r"force_sensor\.period_s"),
-        ({"cutoff_hz": -1.0}, r"force_sensor\.cutoff_hz must be in \(0, 500\) Hz, got -1"),
+        # Reported against period_s, the field set, not as a cutoff out of (0, 5e-309).
+        ({"period_s": 1e308}, r"^force_sensor\.period_s must be in \(0, 1\] s, got 1e\+308$"),
+        ({"cutoff_hz": -1.0}, r"force_sensor\.cutoff_hz must be in \(0, 1e5\] Hz, got -1"),
         ({"cutoff_hz": 500.0}, r"force_sensor\.cutoff_hz must be in \(0, 500\) Hz"),
         ({"period_s": 0.01, "cutoff_hz": 60.0}, r"force_sensor\.cutoff_hz must be in \(0, 50\)"),
-        ({"noise_std": [0.0, 0.0, 0.0, 0.0, 0.0, -1.0]}, r"force_sensor\.noise_std must be >= 0"),
-        ({"noise_std": [0.1] * 5}, r"force_sensor\.noise_std must be 6 finite numbers"),
-        ({"bias": [0.0, 0.0, math.inf, 0.0, 0.0, 0.0]}, r"force_sensor\.bias must be 6 finite"),
+        (
+            {"noise_std": [0.0, 0.0, 0.0, 0.0, 0.0, -1.0]},
+            r"force_sensor\.noise_std\[5\] must be in \[0, 1000\] N m or N, got -1.0",
+        ),
+        ({"noise_std": [0.1] * 5}, r"force_sensor\.noise_std must be 6 numbers, each in \[0, "),
+        ({"bias": [0.0, 0.0, math.inf, 0.0, 0.0, 0.0]}, r"force_sensor\.bias\[2\] must be in \["),
         ({"seed": -1}, r"force_sensor\.seed must be an integer"),
         ({"seed": 1.5}, r"force_sensor\.seed must be an integer"),
     ],

@@ -158,13 +158,13 @@ def test_mismatch_factors_are_seeded_and_bounded_by_the_spread() -> None:
 @pytest.mark.parametrize(
     "field, value, bound",
     [
-        ("coulomb_scale", -0.1, ">= 0"),
-        ("viscous_scale", math.nan, ">= 0"),
-        ("stiction_ratio", 0.9, ">= 1"),
-        ("stribeck_velocity_radps", 0.0, "> 0 rad/s"),
-        ("smoothing_radps", -1.0, "> 0 rad/s"),
-        ("smoothing_radps", math.inf, "> 0 rad/s"),
-        ("stiction_ratio", True, ">= 1"),
+        ("coulomb_scale", -0.1, r"in \[0, 10\], got -0.1"),
+        ("viscous_scale", math.nan, r"in \[0, 10\], got nan"),
+        ("stiction_ratio", 0.9, r"in \[1, 10\], got 0.9"),
+        ("stribeck_velocity_radps", 0.0, r"in \(0, 10\] rad/s, got 0.0"),
+        ("smoothing_radps", -1.0, r"in \(0, 10\] rad/s, got -1.0"),
+        ("smoothing_radps", math.inf, r"in \(0, 10\] rad/s, got inf"),
+        ("stiction_ratio", True, r"a number in \[1, 10\], got True"),
     ],
 )
 def test_bad_config_names_the_field_and_range(field: str, value: float, bound: str) -> None:

@@ -119,16 +119,16 @@ def after_each_tick(record: Record, ticks: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"delay_s": -1}, r"^link\.command\.delay_s must be a finite number >= 0 s, got -1$"),
-        ({"delay_s": math.nan}, r"^link\.command\.delay_s must be a finite number >= 0 s"),
-        ({"jitter_s": math.inf}, r"^link\.command\.jitter_s must be a finite number >= 0 s"),
-        ({"jitter_s": "1"}, r"^link\.command\.jitter_s must be a finite number >= 0 s"),
-        ({"stall_rate_hz": -0.5}, r"^link\.command\.stall_rate_hz must be a finite number >= 0"),
-        ({"stall_s": -0.2}, r"^link\.command\.stall_s must be a finite number >= 0 s"),
-        ({"stall_s": True}, r"^link\.command\.stall_s must be a finite number >= 0 s"),
-        ({"stalls_at_s": [0.1, -1.0]}, r"^link\.command\.stalls_at_s\[1\] must be a finite"),
-        ({"stalls_at_s": [math.nan]}, r"^link\.command\.stalls_at_s\[0\] must be a finite"),
-        ({"stalls_at_s": 0.5}, r"^link\.command\.stalls_at_s must be a list of times"),
+        ({"delay_s": -1}, r"^link\.command\.delay_s must be in \[0, 10\] s, got -1$"),
+        ({"delay_s": math.nan}, r"^link\.command\.delay_s must be in \[0, 10\] s, got nan"),
+        ({"jitter_s": math.inf}, r"^link\.command\.jitter_s must be in \[0, 10\] s, got inf"),
+        ({"jitter_s": "1"}, r"^link\.command\.jitter_s must be a number in \[0, 10\] s"),
+        ({"stall_rate_hz": -0.5}, r"^link\.command\.stall_rate_hz must be in \[0, 1000\] Hz"),
+        ({"stall_s": -0.2}, r"^link\.command\.stall_s must be in \[0, 3600\] s"),
+        ({"stall_s": True}, r"^link\.command\.stall_s must be a number in \[0, 3600\] s"),
+        ({"stalls_at_s": [0.1, -1.0]}, r"^link\.command\.stalls_at_s\[1\] must be in \[0, "),
+        ({"stalls_at_s": [math.nan]}, r"^link\.command\.stalls_at_s\[0\] must be in \[0, "),
+        ({"stalls_at_s": 0.5}, r"^link\.command\.stalls_at_s must be a list of numbers"),
     ],
 )
 def test_bad_config_raises_naming_the_field(changes: dict, message: str) -> None:
