@@ -68,12 +68,13 @@ class OsfGains(Config, prefix="gains"):
     # Contact counts as made once the force has stayed above contact_on_N for this long, s,
     # in [0, 1] (0: at the first sample above it): a debounce, so that a transient reading
     # (the tool's own inertia as the arm starts to move, a noise spike) is not taken for
-    # contact.
-    contact_debounce_s: float = rng(0.0, low=0, high=1, unit="s")
+    # contact. 5 ms: with no debounce a 10x sensor noise figure reads as contact.
+    contact_debounce_s: float = rng(0.005, low=0, high=1, unit="s")
     # Out of contact, the approach's acceleration along the force axes is capped at this,
     # m/s^2, in [0, 1e3] (0: no cap). Without a cap the first tick asks kv_force * approach
-    # speed at once, and the sensor reads the tool's inertia as a contact.
-    approach_accel_mps2: float = rng(0.0, low=0, high=1e3, unit="m/s^2")
+    # speed at once, and the sensor reads the tool's inertia as a contact (on the table at
+    # t = 5 ms, 6.5 N in free air at a 0.25 m/s approach, 3.4 N with 10x the force gains).
+    approach_accel_mps2: float = rng(0.5, low=0, high=1e3, unit="m/s^2")
     # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
     # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
     # torque: it is never applied.

@@ -28,9 +28,3 @@ paper:
   arm_friction: {enabled: true}
   # The paper's friction compensation: joint friction and tool-surface friction.
   friction_compensation: {joint: true, surface: true}
-  gains:
-    # The controller as this hardware needs it: contact must persist 5 ms before it counts
-    # (the tool's own inertia and sensor noise read as brief forces), and the approach
-    # accelerates at most 0.5 m/s^2 (an unbounded first tick reads as a 2 N contact).
-    contact_debounce_s: 0.005
-    approach_accel_mps2: 0.5

@@ -34,8 +34,14 @@ def _tool_pose(model, q):
 
 def _law_gains(**fields) -> OsfGains:
     """Gains for testing the law itself in one tick: no torque-rate limit (a first tick
-    starts from zero torque) and no force ramp after contact."""
-    return OsfGains(**{"torque_rise_s": 0.0, "force_ramp_s": 0.0, **fields})
+    starts from zero torque), no force ramp after contact, contact at the first sample
+    above contact_on_N (no debounce) and no cap on the approach's acceleration."""
+    return OsfGains(
+        **{
+            "torque_rise_s": 0.0, "force_ramp_s": 0.0, "contact_debounce_s": 0.0,
+            "approach_accel_mps2": 0.0, **fields,
+        }
+    )  # fmt: skip
 
 
 def _dut(model, gains=None):
