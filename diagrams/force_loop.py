@@ -24,7 +24,7 @@ the task space (``F = Lambda F* + mu + p + F_d`` with an exact model), so the pl
 mass m on the contact spring: ``m dv/dt = U - f``, ``f = k d + c v``, integrated as Drake's
 discrete plant does (semi-implicit Euler with the contact force implicit in the step:
 ``m (v_{k+1} - v_k) / h = U_k - k d_{k+1} - c v_{k+1}``, ``d_{k+1} = d_k + h v_{k+1}``;
-the implicit step alone damps the table's 25 Hz contact mode by zeta ~ 0.07). The sensor
+the implicit step alone damped a 25 Hz contact mode by zeta ~ 0.07). The sensor
 reads the weld reaction: the contact force plus the inertia force of the tool below the
 weld, ``R = f + m_tool dv/dt``. m is ``1 / [(Lambda_FF)^-1]_zz`` over the task axes F
 left free at the contact mode's frequency (:func:`effective_mass`): Lambda_zz if all
@@ -654,8 +654,9 @@ def effective_mass(
     free set F (Lambda_zz when every other axis is held; 1 / (Lambda^-1)_zz when none is).
     Default ``held``: the two tangential translations (3, 4) when the pad stands still
     (static friction holds them at the resonance's micrometres), none when it slides; the
-    rotations are free: the pad face's tilt stiffness, k r^2 / 4 ~ 200 N m/rad on the table,
-    puts the tilt near 2 Hz, far below the force loop's 20-30 Hz. Returns the mass and,
+    rotations are free: the pad face's tilt stiffness, k r^2 / 4 ~ 9 N m/rad at the pad's
+    1.4e4 N/m, puts the tilt near 0.4 Hz, far below the force loop's 5-7 Hz (at 3.1e5 N/m:
+    near 2 Hz against 20-30 Hz). Returns the mass and,
     for the record, Lambda_zz and the all-free value."""
     q = contact_configuration(scenario) if q is None else np.asarray(q, float)
     L = _lambda_in_task_frame(scenario, q)
@@ -697,22 +698,36 @@ def encoder_noise_along_axis(scenario, q: FloatArray) -> float:
     return float(np.sqrt(np.sum((row * delta) ** 2) / 12.0))
 
 
+def hydroelastic_modulus(scene: str) -> float:
+    """The compliant surface's hydroelastic modulus, Pa, as its model file declares it."""
+    import re
+
+    from mobile_osf.models import MODELS_DIR
+
+    if scene not in ("table", "canopy"):
+        raise ValueError(f"no contact in scene {scene!r}")
+    # SDFormat files here use the drake: prefix without declaring it, so no XML parser.
+    text = (MODELS_DIR / f"{scene}.sdf").read_text(encoding="utf-8")
+    moduli = [float(m) for m in re.findall(r"<drake:hydroelastic_modulus>\s*([^<\s]+)", text)]
+    if len(moduli) != 1:
+        raise ValueError(f"models/{scene}.sdf declares {len(moduli)} hydroelastic moduli, not 1")
+    return moduli[0]
+
+
 def hydroelastic_stiffness_estimate(scene: str, force_N: float) -> float:
     """k from the hydroelastic model (models/*.sdf): a rigid flat pad of radius 5 cm on a
-    compliant body of modulus E = 1e6 Pa whose pressure rises linearly from the surface to
-    the body's medial axis: the table top (0.05 m thick) E / 0.025 per metre of
-    penetration, over the whole pad face: k = E / 0.025 * pi r^2 (force-independent). The
-    canopy's crown (semi-axis 0.40 m) E / 0.40 per metre over the patch a smooth dome would
-    give: the paraboloid cap of radii of curvature 2.5 m (along X) and 0.4 m (along Y),
-    F = g pi sqrt(Rx Ry) d^2, so k = dF/dd = 2 sqrt(F g pi sqrt(Rx Ry)) (the tessellated dome
-    is flatter near the crown, hence stiffer; measure it)."""
-    E, r = 1e6, 0.05
+    compliant body of modulus E (read from the model) whose pressure rises linearly from
+    the surface to the body's medial axis: the table top (0.05 m thick) E / 0.025 per metre
+    of penetration, over the whole pad face: k = E / 0.025 * pi r^2 (force-independent).
+    The canopy's crown (semi-axis 0.40 m) E / 0.40 per metre over the patch a smooth dome
+    would give: the paraboloid cap of radii of curvature 2.5 m (along X) and 0.4 m (along
+    Y), F = g pi sqrt(Rx Ry) d^2, so k = dF/dd = 2 sqrt(F g pi sqrt(Rx Ry)) (the tessellated
+    dome is flatter near the crown, hence stiffer; measure it)."""
+    E, r = hydroelastic_modulus(scene), 0.05
     if scene == "table":
         return E / 0.025 * math.pi * r**2
-    if scene == "canopy":
-        g = E / 0.40
-        return 2.0 * math.sqrt(force_N * g * math.pi * math.sqrt(2.5 * 0.4))
-    raise ValueError(f"no contact in scene {scene!r}")
+    g = E / 0.40
+    return 2.0 * math.sqrt(force_N * g * math.pi * math.sqrt(2.5 * 0.4))
 
 
 def simulate_scenario(name: str, overrides: list[str] = (), duration_s: float | None = None):
@@ -828,9 +843,10 @@ class Requirements:
     stiffness_scales: tuple[float, ...] = (0.5, 1.0, 2.0)
     mass_scales: tuple[float, ...] = (1.0,)
     # Also stable with no velocity damping at all: where the pad's motion stays below one
-    # encoder count along the force axis (the table: 16 um per 5 N against ~50 um per
-    # count), the quantised velocity estimate is mostly zero, so kv acts only on larger
-    # motions, and a loop that needs kv to be stable rings in a limit cycle instead.
+    # encoder count along the force axis (a stiff contact: 16 um per 5 N at 3.1e5 N/m,
+    # against ~50 um per count), the quantised velocity estimate is mostly zero, so kv
+    # acts only on larger motions, and a loop that needs kv to be stable rings in a limit
+    # cycle instead.
     stable_without_velocity: bool = True
     # A step of force disturbance at the plant's input (what the joint friction does when a
     # joint reverses: the compensation's model is off by up to 22 % and feeds no stiction)
@@ -1171,12 +1187,15 @@ def probe_overrides(
     return overrides, duration
 
 
-def probe_contact(scenario_name: str, *, switch_period_s: float = 1.0) -> dict:
+def probe_contact(
+    scenario_name: str, *, switch_period_s: float = 1.0, extra: tuple[str, ...] = ()
+) -> dict:
     """Measures the contact's stiffness in a short simulation (:func:`probe_overrides`, about
-    5 s of simulated time): the steady force against the pad's position along the force
-    axis at the two setpoint levels (:func:`stiffness_from_signals`), and the measured
-    steps (for the ringing frequency)."""
+    5 s of simulated time, then ``extra`` overrides): the steady force against the pad's
+    position along the force axis at the two setpoint levels
+    (:func:`stiffness_from_signals`), and the measured steps (for the ringing frequency)."""
     overrides, duration = probe_overrides(scenario_name, switch_period_s=switch_period_s)
+    overrides = [*overrides, *extra]
     result = simulate_scenario(scenario_name, overrides, duration)
     signals = force_signals(result)
     first = result.metrics["first_contact_s"] or 0.0

@@ -88,7 +88,13 @@ TRUE_KEYS = {
     "contact_lost_s": "contact_lost_true_s",
     "force_step_overshoot_fraction": "force_step_overshoot_true_fraction",
     "force_settle_s": "force_settle_true_s",
+    "force_settle_mean_s": "force_settle_mean_true_s",
 }
+
+# The force loop's step response on the still table (ours): a damping ratio of about 0.5
+# or more, as overshoot (a fraction of the step) and the mean step's settling time, s.
+STEP_OVERSHOOT_MAX = 0.2
+STEP_SETTLE_MAX_S = 0.3
 
 # An ablation's removal "changes" an error when it moves it by more than this factor.
 CHANGE_FACTOR = 1.05
@@ -182,6 +188,28 @@ def _error_bound(
     )
 
 
+def _step_bound(what: str, m: dict | None, key: str, unit: str, limit: float) -> Check:
+    """A step-response figure within ``limit`` on the sensor and in truth (the larger
+    decides); when the run had steps (an overshoot was measured) a figure that is None (a
+    response that never settled) fails."""
+    value, true = metric(m, key), true_metric(m, key)
+    had_steps = metric(m, "force_step_overshoot_fraction") is not None
+    if not had_steps:
+        passed = None
+    elif value is None or true is None:
+        passed = False
+    else:
+        passed = max(value, true) <= limit
+    return Check(
+        what,
+        "-",
+        f"<= {limit:g} {unit}".rstrip() + " (sensor and true)",
+        "not settled" if had_steps and value is None else fmt(value, unit),
+        passed,
+        true="not settled" if had_steps and true is None else fmt(true, unit),
+    )
+
+
 def _trend(
     what: str,
     m: dict | None,
@@ -250,6 +278,20 @@ def experiment_checks(name: str, results: dict[str, dict]) -> list[Check]:
                     true=fmt(true_metric(m, key), "N"),
                 )
             )
+        # The force loop's step response (ours, not the paper's: issue 10's target for a
+        # damping ratio of 0.5), on the still base where the steps are all there is.
+        checks.append(
+            _step_bound(
+                "force step overshoot / step", m, "force_step_overshoot_fraction", "",
+                STEP_OVERSHOOT_MAX,
+            )
+        )  # fmt: skip
+        checks.append(
+            _step_bound(
+                "mean force step settling (5 %)", m, "force_settle_mean_s", "s",
+                STEP_SETTLE_MAX_S,
+            )
+        )  # fmt: skip
     elif name == "force_moving":
         checks.append(_error_bound("force error, max", paper, m, "force_error_max_N", "N", 2.5))
         checks.append(
@@ -415,7 +457,9 @@ def _section(name: str, results: dict[str, dict[str, dict]], out_dir: Path) -> l
             lines[-1] += (
                 f" Force steps: worst overshoot {both('force_step_overshoot_fraction', '', None)} "
                 f"of the step (within `switch_settle_s` of each switch); worst settling to "
-                f"5 % {settle('force_settle_s')} (true {settle('force_settle_true_s')})."
+                f"5 % {settle('force_settle_s')} (true {settle('force_settle_true_s')}); "
+                f"the mean step settles in {settle('force_settle_mean_s')} (true "
+                f"{settle('force_settle_mean_true_s')})."
             )
         lines.append("")
     return lines + _figure_links(name, out_dir)

@@ -18,6 +18,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from mobile_osf.controllers import osf_kernel
+from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.controllers.layouts import TaskReference
 from mobile_osf.controllers.osf_torque_controller import DIAGNOSTICS
 from mobile_osf.diagrams.environment import versions
@@ -33,7 +34,11 @@ from mobile_osf.diagrams.experiment import (
 )
 from mobile_osf.diagrams.graph import write_graph
 from mobile_osf.diagrams.scenario import Layer, Scenario, ScenarioError, load_layers
-from mobile_osf.diagrams.step_response import setpoint_switches, step_response_metrics
+from mobile_osf.diagrams.step_response import (
+    mean_step_settle_s,
+    setpoint_switches,
+    step_response_metrics,
+)
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios.yaml"
 
@@ -96,8 +101,10 @@ def build_scenario(
     layers += [Layer(data=parse_override(text)) for text in overrides]
     scenario = load_layers(layers, hardware=DEFAULT_HARDWARE)
     if duration_s is not None:
-        if not (math.isfinite(duration_s) and duration_s > 0):
-            raise ScenarioError(f"--duration must be > 0 s, got {duration_s!r}")
+        # The range declared for duration_s (a day at most), so --duration 1e308 is refused.
+        message = check_value("--duration", duration_s, float, range_of(Scenario, "duration_s"))
+        if message is not None:
+            raise ScenarioError(message)
         scenario.duration_s = float(duration_s)
     scenario.name = name
     return scenario
@@ -210,6 +217,23 @@ TRUE_CONTACT_N = 0.1
 ground truth, independent of the controller's contact_off_N)."""
 
 
+def released_times(
+    t: np.ndarray, true_normal_N: np.ndarray, first_contact_s: float, t0: float
+) -> tuple[float, float]:
+    """(contact_lost_true_s, landing_bounce_s): the time the pad is off the surface for
+    real, its exact normal force below TRUE_CONTACT_N whatever the controller's (filtered,
+    hysteretic) flag says, from t0 (first contact + settle_s, the force windows' start) to
+    the end; and the same between first contact and t0 (the landing's bounce). Each sample
+    counts the time since the one before."""
+    dt = np.diff(t, prepend=t[0])
+    released = np.abs(true_normal_N) < TRUE_CONTACT_N
+    window = t >= t0
+    after_contact = t >= first_contact_s
+    return float(np.sum(dt[window & released])), float(
+        np.sum(dt[after_contact & ~window & released])
+    )
+
+
 def compute_metrics(
     experiment: Experiment, logs: dict[str, np.ndarray], wall_s: float, status: str
 ) -> dict:
@@ -273,6 +297,7 @@ def compute_metrics(
             "force_error_max_all_N", "force_error_true_max_N", "force_error_true_rms_N",
             "force_error_true_p95_N", "force_step_overshoot_fraction",
             "force_step_overshoot_true_fraction", "force_settle_s", "force_settle_true_s",
+            "force_settle_mean_s", "force_settle_mean_true_s",
         )
     )  # fmt: skip
     moment_max = None
@@ -311,6 +336,8 @@ def compute_metrics(
         overshoot, settle_s = step_response_metrics(force=measured, **step)
         force["force_step_overshoot_fraction"] = overshoot
         force["force_settle_s"] = settle_s
+        mean_step = {k: v for k, v in step.items() if k != "overshoot_window_s"}
+        force["force_settle_mean_s"] = mean_step_settle_s(force=measured, **mean_step)
         if axis >= 3:
             # Ground truth: the plant's exact contact force on the task's force axis, over
             # the same windows (the sensor's filter and counts hide a ripple above ~25 Hz).
@@ -321,15 +348,15 @@ def compute_metrics(
                 force["force_error_true_max_N"] = float(e.max())
                 force["force_error_true_rms_N"] = float(np.sqrt(np.mean(e**2)))
                 force["force_error_true_p95_N"] = float(np.percentile(e, 95))
-            # Out of contact for real: the exact normal force below TRUE_CONTACT_N, whatever
-            # the controller's (filtered, hysteretic) flag says; from t0 (first contact +
-            # settle_s, the force windows' start), the landing's bounce apart.
-            released = np.abs(true_force_F[axis - 3]) < TRUE_CONTACT_N
-            contact_lost_true_s = float(np.sum(dt[window & released]))
-            landing_bounce_s = float(np.sum(dt[after_contact & ~window & released]))
+            contact_lost_true_s, landing_bounce_s = released_times(
+                t, true_force_F[axis - 3], first_contact_s, t0
+            )
             overshoot, settle_s = step_response_metrics(force=true_force_F[axis - 3], **step)
             force["force_step_overshoot_true_fraction"] = overshoot
             force["force_settle_true_s"] = settle_s
+            force["force_settle_mean_true_s"] = mean_step_settle_s(
+                force=true_force_F[axis - 3], **mean_step
+            )
 
     limits = np.array(
         [

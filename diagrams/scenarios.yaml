@@ -50,18 +50,19 @@ force_stationary:
   solve_q0: true
   move_base: false
   gains:
-    # The flat table is the stiffest contact here (3.1e5 N/m measured, 15 kg effective mass
-    # along tool Z: `mobile-osf force-loop force_stationary`). A 5 N step moves the pad
-    # 16 um, a third of an encoder count, so on paper hardware kv_force cannot damp the
-    # 25 Hz contact mode (README, "The force loop"): the gains must keep the loop stable
-    # without that damping, over the effective mass's range (11-19.5 kg), which only a small
-    # integral gain does (model: zeta 0.16, gain margin 22 dB). The same gains on the still
-    # and the moving base (12 s, paper hardware, 2026-12-15, force error max / RMS still,
-    # moving): 0.05/3/80 (before) 2.53/0.53, 2.37/0.63 N, ringing, unstable without kv;
-    # 0.03/2/40 0.45/0.08, 3.00/0.73, unstable without kv; these 0.68/0.12, 4.28/1.05 N.
-    kp_force: 0.0
-    ki_force: 1.0
-    kv_force: 40.0
+    # The pad's contact on the table: 1.37e4 N/m measured, 15 kg effective mass along tool
+    # Z (`mobile-osf force-loop force_stationary`), a 4.8 Hz contact mode the encoders see
+    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75,
+    # gain margin 14.7 dB, phase margin 60 deg. Simulated on paper
+    # hardware, 2026-12-15, the paper's steps; still base, 32 s (step overshoot sensor /
+    # true, settling of the mean step, force error max): 0.2/2/80 0.19/0.18, 0.27 s,
+    # 0.32 N; 0.2/1.5/70 0.16/0.16, 0.28 s, 0.27 N; these 0.17/0.14, 0.24 s, 0.38 N. Moving
+    # base, 12 s, force error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, these 0.90 N,
+    # 0.4/3/110 0.77 N but noisier on the still base (RMS 0.085 against 0.057 N, 10 s). The
+    # canopy's 0.1/3/60 overshoots 36 %. README, "The force loop".
+    kp_force: 0.3
+    ki_force: 2.0
+    kv_force: 90.0
   task:
     # 1 cm above the table: the pad approaches, touches, then tracks the square wave.
     p0_W: [0.0, -0.25, 0.63]
@@ -74,10 +75,7 @@ force_stationary:
     force_high_N: 20.0
     force_low_N: 15.0
     force_switch_period_s: 2.0
-    # Each switch takes 50 ms (the paper's are steps): a step excites the table's 25 Hz
-    # contact mode, which the encoders cannot damp; a ramp over about one ringing period
-    # does not (README, "The force loop").
-    force_switch_ramp_s: 0.05
+    # Steps, as the paper's (task.force_switch_ramp_s ramps them if set).
     start_s: 2.0
   posture:
     mode: hold
@@ -93,18 +91,19 @@ force_moving:
   q0: [0.0, -0.9, 1.5707963267948966, 0.21, 0.63, -2.76, 0.0, -1.01, -1.36]
   solve_q0: true
   gains:
-    # The flat table is the stiffest contact here (3.1e5 N/m measured, 15 kg effective mass
-    # along tool Z: `mobile-osf force-loop force_stationary`). A 5 N step moves the pad
-    # 16 um, a third of an encoder count, so on paper hardware kv_force cannot damp the
-    # 25 Hz contact mode (README, "The force loop"): the gains must keep the loop stable
-    # without that damping, over the effective mass's range (11-19.5 kg), which only a small
-    # integral gain does (model: zeta 0.16, gain margin 22 dB). The same gains on the still
-    # and the moving base (12 s, paper hardware, 2026-12-15, force error max / RMS still,
-    # moving): 0.05/3/80 (before) 2.53/0.53, 2.37/0.63 N, ringing, unstable without kv;
-    # 0.03/2/40 0.45/0.08, 3.00/0.73, unstable without kv; these 0.68/0.12, 4.28/1.05 N.
-    kp_force: 0.0
-    ki_force: 1.0
-    kv_force: 40.0
+    # The pad's contact on the table: 1.37e4 N/m measured, 15 kg effective mass along tool
+    # Z (`mobile-osf force-loop force_stationary`), a 4.8 Hz contact mode the encoders see
+    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75,
+    # gain margin 14.7 dB, phase margin 60 deg. Simulated on paper
+    # hardware, 2026-12-15, the paper's steps; still base, 32 s (step overshoot sensor /
+    # true, settling of the mean step, force error max): 0.2/2/80 0.19/0.18, 0.27 s,
+    # 0.32 N; 0.2/1.5/70 0.16/0.16, 0.28 s, 0.27 N; these 0.17/0.14, 0.24 s, 0.38 N. Moving
+    # base, 12 s, force error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, these 0.90 N,
+    # 0.4/3/110 0.77 N but noisier on the still base (RMS 0.085 against 0.057 N, 10 s). The
+    # canopy's 0.1/3/60 overshoots 36 %. README, "The force loop".
+    kp_force: 0.3
+    ki_force: 2.0
+    kv_force: 90.0
   task:
     p0_W: [0.0, -0.25, 0.63]
     rpy0_W: [3.141592653589793, 0.0, 0.0]
@@ -116,10 +115,7 @@ force_moving:
     force_high_N: 20.0
     force_low_N: 15.0
     force_switch_period_s: 2.0
-    # Each switch takes 50 ms (the paper's are steps): a step excites the table's 25 Hz
-    # contact mode, which the encoders cannot damp; a ramp over about one ringing period
-    # does not (README, "The force loop").
-    force_switch_ramp_s: 0.05
+    # Steps, as the paper's (task.force_switch_ramp_s ramps them if set).
     start_s: 2.0
   posture:
     mode: ellipse

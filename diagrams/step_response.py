@@ -88,3 +88,51 @@ def step_response_metrics(
     if counted == 0:
         return None, None
     return overshoot, settle
+
+
+def mean_step_settle_s(
+    t: np.ndarray,
+    desired: np.ndarray,
+    force: np.ndarray,
+    switches: np.ndarray,
+    t_start: float,
+    *,
+    half_period_s: float,
+    band_fraction: float = 0.05,
+) -> float | None:
+    """Settling time, s, of the mean step response, the worse of the rising and the falling
+    steps: each step's response over its window, normalised to go from 0 (the old
+    setpoint) to 1 (the new), averaged over the steps of one direction that
+    :func:`step_response_metrics` counts; then the first sample after which that mean stays
+    within ``band_fraction`` of 1 to the shortest window's end. None when either direction's
+    mean never settles, or there is no step.
+
+    The mean of n steps keeps the loop's own response and divides noise independent from
+    step to step by about sqrt(n) (so the figure falls somewhat with more steps): the
+    strict per-step figure measures the noise as well (a force whose steady fluctuation
+    reaches the band never settles by it). Rising and falling steps are averaged apart, so
+    an offset or an asymmetry between them (which would cancel in a common mean) shows."""
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    ends = np.append(switches, t.size)[1:].astype(int)
+    by_direction: dict[bool, list[np.ndarray]] = {True: [], False: []}
+    for k, end in zip(switches, ends, strict=True):
+        if t[k] < t_start or k == 0:
+            continue
+        if end == t.size and t[-1] - t[k] < half_period_s - 1.5 * dt:
+            continue
+        new, old = desired[end - 1], desired[k - 1]
+        if new == old:
+            continue
+        by_direction[bool(new > old)].append((force[k:end] - old) / (new - old))
+    worst = None
+    for responses in by_direction.values():
+        if not responses:
+            continue
+        n = min(r.size for r in responses)
+        mean = np.mean([r[:n] for r in responses], axis=0)
+        outside = np.flatnonzero(np.abs(mean - 1.0) > band_fraction)
+        if outside.size and outside[-1] == n - 1:
+            return None
+        settle = float((outside[-1] + 1 if outside.size else 0) * dt)
+        worst = settle if worst is None else max(worst, settle)
+    return worst

@@ -79,6 +79,8 @@ METRIC_KEYS: dict[str, int | None] = {
     "force_step_overshoot_true_fraction": None,
     "force_settle_s": None,
     "force_settle_true_s": None,
+    "force_settle_mean_s": None,
+    "force_settle_mean_true_s": None,
     "realtime_factor": None,
     "wall_s": None,
 }

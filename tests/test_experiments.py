@@ -212,6 +212,10 @@ def passing_metrics() -> dict[str, dict]:
             **contact,
             "force_error_max_N": 1.0,
             "force_error_rms_N": 0.3,
+            "force_step_overshoot_fraction": 0.15,
+            "force_step_overshoot_true_fraction": 0.18,
+            "force_settle_mean_s": 0.25,
+            "force_settle_mean_true_s": 0.22,
         },
         "force_moving": {**common, **contact, "force_error_max_N": 2.0, "force_error_rms_N": 0.6},
         "polish_stationary": {**common, **contact, "force_error_max_N": 1.5},
@@ -240,7 +244,8 @@ def summary_rows(text: str) -> dict[str, list[str]]:
 def test_report_passes_within_the_papers_bounds_and_fails_outside(tmp_path):
     """Each bound decides: metrics inside every bound all PASS; pushing one metric past its
     bound (or breaking a trend: high's X error under 1.5x low's, moving's force RMS under
-    1.1x still's; contact lost on any force task) turns exactly that check to FAIL."""
+    1.1x still's; contact lost on any force task; the still table's step overshoot or mean
+    settling) turns exactly that check to FAIL."""
     results = passing_metrics()
     for name in SCENARIOS:
         assert all(c.passed in (True, None) for c in experiment_checks(name, results)), name
@@ -252,6 +257,10 @@ def test_report_passes_within_the_papers_bounds_and_fails_outside(tmp_path):
         ("force_moving", "force_error_rms_N"): 0.32,  # above stationary's, < 1.1x
         ("force_moving", "contact_lost_s"): 0.05,
         ("force_stationary", "contact_lost_s"): 0.2,
+        ("force_stationary", "force_step_overshoot_fraction"): 0.21,
+        ("force_stationary", "force_step_overshoot_true_fraction"): 0.21,
+        ("force_stationary", "force_settle_mean_s"): 0.31,
+        ("force_stationary", "force_settle_mean_true_s"): 0.31,
         ("polish_stationary", "force_error_max_N"): 2.1,
         ("polish_stationary", "contact_lost_s"): 0.01,
         ("polish_moving", "motion_error_max_m"): 0.08,
@@ -267,6 +276,12 @@ def test_report_passes_within_the_papers_bounds_and_fails_outside(tmp_path):
         bad[name][key] = value
         failed = [c.what for c in experiment_checks(name, bad) if c.passed is False]
         assert len(failed) == 1, (name, key, failed)
+    # A mean step response that never settles (None, with steps measured) fails too.
+    for key in ("force_settle_mean_s", "force_settle_mean_true_s"):
+        bad = passing_metrics()
+        bad["force_stationary"][key] = None
+        failed = [c.what for c in experiment_checks("force_stationary", bad) if c.passed is False]
+        assert failed == ["mean force step settling (5 %)"], key
     path = write_report({"paper": results, "ideal": passing_metrics()}, tmp_path)
     assert path == tmp_path / "report.md"
     text = path.read_text()

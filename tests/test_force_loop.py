@@ -161,10 +161,12 @@ def test_the_pure_delays_count_as_traced():
 
 def test_model_rings_at_the_simulated_frequency_on_the_table():
     """One short simulation (force_stationary on ideal hardware, 20/15 N steps every
-    second): the table's stiffness from steady force against penetration agrees with the
-    hydroelastic estimate, and the model built from it and from the controller's Lambda
-    predicts the measured ringing within 20 %."""
-    measured = fl.probe_contact("force_stationary")
+    second, gains that leave the contact mode lightly damped so that it rings): the table's
+    stiffness from steady force against penetration agrees with the hydroelastic estimate,
+    and the model built from it and from the controller's Lambda predicts the measured
+    ringing within 20 %."""
+    ringing = ("gains.kp_force=0", "gains.ki_force=1", "gains.kv_force=10")
+    measured = fl.probe_contact("force_stationary", extra=ringing)
     k = measured["stiffness_N_per_m"]
     scenario = measured["scenario"]
     assert k == pytest.approx(fl.hydroelastic_stiffness_estimate("table", 17.5), rel=0.1)

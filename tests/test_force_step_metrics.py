@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mobile_osf.diagrams.run import build_scenario, run, step_response_metrics
-from mobile_osf.diagrams.step_response import setpoint_switches
+from mobile_osf.diagrams.step_response import mean_step_settle_s, setpoint_switches
 
 DT = 1e-3  # Sample period of the synthetic logs, s (the logs' own: 1 kHz).
 HALF_PERIOD = 0.5  # Time between setpoint switches, s.
@@ -144,7 +144,7 @@ def test_constant_setpoint_and_steps_before_start_give_none():
 
 
 def test_force_run_reports_finite_step_metrics():
-    """A short square-wave force run on the table gives all four step metrics, and the exact
+    """A short square-wave force run on the table gives all six step metrics, and the exact
     contact force overshoots at least as much as the (filtered) sensor shows."""
     scenario = build_scenario(
         "force_stationary",
@@ -163,6 +163,8 @@ def test_force_run_reports_finite_step_metrics():
         "force_step_overshoot_true_fraction",
         "force_settle_s",
         "force_settle_true_s",
+        "force_settle_mean_s",
+        "force_settle_mean_true_s",
     )
     for key in keys:
         assert m[key] is not None and math.isfinite(m[key]), key
@@ -202,3 +204,55 @@ def test_overshoot_is_taken_within_the_window_after_the_switch():
         t, desired, force, switches, 0.0, half_period_s=HALF_PERIOD, overshoot_window_s=0.2
     )
     assert late[0] == 0.0
+
+
+def mean_settle(t, desired, force, switches, t_start=0.0):
+    return mean_step_settle_s(t, desired, force, switches, t_start, half_period_s=HALF_PERIOD)
+
+
+def test_mean_step_settle_equals_the_per_step_figure_without_noise():
+    """Identical responses up and down: their mean is each of them, so the two settling
+    times agree to a sample."""
+    response = second_order(0.5, 6.0)
+    t, desired, force, switches = square_wave([response], windows=7)
+    _, settle = metrics(t, desired, force, switches)
+    assert settle is not None
+    assert abs(mean_settle(t, desired, force, switches) - settle) <= DT
+
+
+def test_mean_step_settle_sees_through_noise_the_strict_figure_does_not():
+    """Noise reaching the band leaves every step unsettled by the strict rule; the mean of
+    many steps divides it by sqrt(n) and finds the response's own settling time."""
+    tau = 0.04
+    t, desired, force, switches = square_wave([first_order(tau)], windows=41)
+    # Noise std 0.1 of the 5 N step's band (0.25 N) ... at 3 sigma it crosses the band.
+    noisy = force + np.random.default_rng(3).normal(0.0, 0.1, force.size)
+    assert metrics(t, desired, noisy, switches)[1] is None
+    exact = tau * math.log(1.0 / BAND)
+    assert mean_settle(t, desired, noisy, switches) == pytest.approx(exact, abs=0.02)
+
+
+def test_mean_step_settle_never_settling_is_none():
+    """A response that ends outside the band in every window has no settling time."""
+    t, desired, force, switches = square_wave([lambda s: 0.5 * (1.0 - np.exp(-s / 0.02))])
+    assert mean_settle(t, desired, force, switches) is None
+    assert mean_settle(t, desired, force, switches, t_start=10.0) is None
+
+
+def test_mean_step_settle_does_not_cancel_an_offset_between_up_and_down_steps():
+    """A force settling 1 N (20 % of the step) above every setpoint: rising steps end at
+    1.2, falling ones at 0.8 of their step; a common mean would read 1.0 and settle. Averaged
+    by direction, neither settles."""
+    t, desired, force, switches = square_wave([first_order(0.02)], windows=9)
+    offset = force + 1.0
+    assert mean_settle(t, desired, offset, switches) is None
+
+
+def test_mean_step_settle_reports_the_slower_direction():
+    """Rising steps settle fast, falling ones slowly: the figure is the falling steps'."""
+    fast, slow = first_order(0.01), first_order(0.05)
+    t, desired, force, switches = square_wave([slow, fast], windows=9)
+    # square_wave starts high, so switch 0 falls (slow), switch 1 rises (fast), ...
+    assert desired[switches[0]] < desired[switches[0] - 1]
+    expected = 0.05 * math.log(1.0 / BAND)
+    assert mean_settle(t, desired, force, switches) == pytest.approx(expected, abs=2 * DT)

@@ -50,7 +50,7 @@ def test_a_profile_is_a_layer_beneath_the_scenarios_own():
     ideal = build_scenario("force_moving", overrides=["hardware=ideal"])
     assert ideal.hardware == "ideal"
     assert not (ideal.link.enabled or ideal.base_drive.enabled or ideal.encoders.enabled)
-    assert ideal.gains.kv_force == 40.0 and ideal.gains.ki_force == 1.0  # the entry's own
+    assert ideal.gains.kv_force == 90.0 and ideal.gains.ki_force == 2.0  # the entry's own
     paper = build_scenario("force_moving", overrides=["link.enabled=false"])
     assert paper.hardware == "paper" and not paper.link.enabled and paper.encoders.enabled
     assert load_scenario(data="hardware: paper").link.enabled
@@ -83,26 +83,28 @@ def test_ideal_reproduces_the_recorded_metrics():
     comes at 0.77 s instead of 1.06 s; the force maximum, the landing's tail inside the
     0.25 s window, went from 0.54 to 0.75 N; the motion error is unchanged to 0.2 %. Then
     with the canopy's tuned force gains (0.1, 3, 60): contact at 0.76 s, force maximum
-    0.47 N."""
+    0.47 N. Then with the approach's acceleration capped (0.5 m/s^2) and contact debounced
+    (5 ms) on every profile: contact at 0.765 s, force maximum 0.472 N, motion error 0.05 %
+    less."""
     scenario = build_scenario(
         "polish_sweep", overrides=["hardware=ideal", "metrics.settle_s=0.25"], duration_s=3.0
     )
     m = run(scenario=scenario, out_dir=None).metrics
     expected = {
-        "first_contact_s": 0.757,
-        "motion_error_max_m": 0.00033289398792533785,
-        "force_error_max_N": 0.46705217106293695,
-        "force_error_rms_N": 0.1151685945280635,
+        "first_contact_s": 0.765,
+        "motion_error_max_m": 0.0003327395945346748,
+        "force_error_max_N": 0.47152704785168886,
+        "force_error_rms_N": 0.11616887823266175,
     }
     for key, value in expected.items():
         assert m[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
     np.testing.assert_allclose(
-        m["position_error_max_m"][:2], [0.00016887503837757084, 0.000288290595888592], rtol=1e-9
+        m["position_error_max_m"][:2], [0.00016885088014999966, 0.00028812625798194796], rtol=1e-9
     )
     np.testing.assert_allclose(
         m["torque_peak_fraction"],
-        [0.025548662095290015, 0.27598365758894533, 0.14263308232569952,
-         0.010838102065553138, 0.01629756458631462, 0.015823495977913517],
+        [0.025547327619018005, 0.27377397453589997, 0.14262875972361266,
+         0.010838894589650833, 0.014105119496484035, 0.01585024166338367],
         rtol=1e-9,
     )  # fmt: skip
     assert m["position_error_true_max_m"] == m["position_error_max_m"]
@@ -199,19 +201,35 @@ def test_still_base_law_chooses_the_arm_only_or_the_full_law():
         build_scenario("force_stationary", overrides=["still_base_law=locked"])
 
 
-def test_the_landing_bounce_is_its_own_metric():
-    """On ideal hardware the pad bounces off the table for a few ms as it lands (the exact
-    contact force drops to zero while the filtered sensor and the contact flag do not
-    see it): landing_bounce_s shows it, contact_lost_true_s (from first contact +
-    settle_s) does not count it, and the report's contact check passes."""
+def test_released_times_split_the_landing_bounce_from_a_later_loss():
+    """released_times counts the samples whose exact normal force is below TRUE_CONTACT_N:
+    between first contact and t0 as the landing's bounce, from t0 on as contact lost, and
+    nothing before first contact."""
+    from mobile_osf.diagrams.run import TRUE_CONTACT_N, released_times
+
+    t = np.arange(0.0, 1.0, 1e-3)
+    force = np.full(t.size, 10.0)
+    force[t < 0.1] = 0.0  # free air before first contact at 0.1 s: not counted
+    force[(t >= 0.2) & (t < 0.23)] = 0.5 * TRUE_CONTACT_N  # a 30 ms bounce
+    force[(t >= 0.7) & (t < 0.75)] = 0.0  # 50 ms off the surface, after t0 = 0.5 s
+    lost, bounce = released_times(t, force, first_contact_s=0.1, t0=0.5)
+    assert bounce == pytest.approx(0.030, abs=1e-9)
+    assert lost == pytest.approx(0.050, abs=1e-9)
+
+
+def test_the_pad_lands_on_the_table_without_a_bounce():
+    """On ideal hardware the pad lands on the table (the pad's foam, 1.4e4 N/m) and stays:
+    no landing bounce, no contact lost by the flag or in truth, and the report's contact
+    check passes. (On the 22 times stiffer table of before it bounced for 27-29 ms.)"""
     from mobile_osf.diagrams.report import experiment_checks
 
     scenario = build_scenario(
         "force_stationary", overrides=["hardware=ideal", "metrics.settle_s=0.25"], duration_s=1.0
     )
     m = run(scenario=scenario, out_dir=None).metrics
+    assert m["first_contact_s"] is not None and m["first_contact_s"] > 0.1  # a real landing
     assert m["contact_lost_s"] == 0.0
-    assert 0.001 <= m["landing_bounce_s"] < 0.05
+    assert m["landing_bounce_s"] == 0.0
     assert m["contact_lost_true_s"] == 0.0
     lost = next(
         c for c in experiment_checks("force_stationary", {"force_stationary": m})
@@ -224,11 +242,12 @@ def test_torque_rate_peak_is_the_largest_tick_to_tick_change():
     """torque_rate_peak_Nm_per_ms is max |tau[k+1] - tau[k]| / 1 ms per joint, from the
     log. With the torque-rate limit (the default) no joint exceeds its effort limit per
     torque_rise_s, on either profile; without it (torque_rise_s = 0) an ideal approach at
-    0.03 m/s with kv_force 80 (the settings of before) kicks joint 2 in its first tick
-    harder than the limit allows."""
+    0.03 m/s with kv_force 80 and no acceleration cap (the settings of before) kicks joint 2
+    in its first tick harder than the limit allows."""
     from mobile_osf.diagrams.station import make_controller_plant
 
-    fast = ["gains.approach_speed_mps=0.03", "gains.kv_force=80"]  # the approach of before
+    # The approach of before: faster, stiffer, its acceleration not capped.
+    fast = ["gains.approach_speed_mps=0.03", "gains.kv_force=80", "gains.approach_accel_mps2=0"]
     cases = {
         "paper": ["hardware=paper"],
         "ideal_fast": ["hardware=ideal", *fast],
