@@ -52,17 +52,20 @@ force_stationary:
   gains:
     # The pad's contact on the table: 1.37e4 N/m measured, 15 kg effective mass along tool
     # Z (`mobile-osf force-loop force_stationary`), a 4.8 Hz contact mode the encoders see
-    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75,
-    # gain margin 14.7 dB, phase margin 60 deg. Simulated on paper
-    # hardware, 2026-12-15, the paper's steps; still base, 32 s (step overshoot sensor /
-    # true, settling of the mean step, force error max): 0.2/2/80 0.19/0.18, 0.27 s,
-    # 0.32 N; 0.2/1.5/70 0.16/0.16, 0.28 s, 0.27 N; these 0.17/0.14, 0.24 s, 0.38 N. Moving
-    # base, 12 s, force error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, these 0.90 N,
-    # 0.4/3/110 0.77 N but noisier on the still base (RMS 0.085 against 0.057 N, 10 s). The
-    # canopy's 0.1/3/60 overshoots 36 %. README, "The force loop".
-    kp_force: 0.3
+    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75 at
+    # 6.8 Hz, gain margin 16 dB, phase margin 60 deg. Simulated on paper hardware,
+    # 2026-12-15, the paper's steps, still base, 32 s (step overshoot sensor / true, mean
+    # step settling sensor / true, force error max): 0.2/1.5/70 0.16/0.16, 0.34/0.30 s,
+    # 0.27 N; 0.2/2/80 0.19/0.18, 0.29/0.27 s, 0.32 N; 0.3/2/90 0.17/0.14, 0.35/0.24 s,
+    # 0.38 N (seeds 1, 2: 0.31, 0.26 s on the sensor); 0.3/2/80 0.16/0.15, 0.31/0.21 s;
+    # these 0.17/0.16, 0.26/0.25 s, 0.31 N (seeds 1, 2: 0.18/0.16, 0.30/0.27 s and
+    # 0.18/0.17, 0.27/0.25 s). The sensor's mean settling is noise-limited: more kv_force
+    # feeds more of the encoders' quantisation into the force. Moving base, 12 s, force
+    # error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, 0.3/2/90 0.90 N. The canopy's
+    # 0.1/3/60 overshoots 36 %. README, "The force loop".
+    kp_force: 0.25
     ki_force: 2.0
-    kv_force: 90.0
+    kv_force: 80.0
   task:
     # 1 cm above the table: the pad approaches, touches, then tracks the square wave.
     p0_W: [0.0, -0.25, 0.63]
@@ -93,17 +96,20 @@ force_moving:
   gains:
     # The pad's contact on the table: 1.37e4 N/m measured, 15 kg effective mass along tool
     # Z (`mobile-osf force-loop force_stationary`), a 4.8 Hz contact mode the encoders see
-    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75,
-    # gain margin 14.7 dB, phase margin 60 deg. Simulated on paper
-    # hardware, 2026-12-15, the paper's steps; still base, 32 s (step overshoot sensor /
-    # true, settling of the mean step, force error max): 0.2/2/80 0.19/0.18, 0.27 s,
-    # 0.32 N; 0.2/1.5/70 0.16/0.16, 0.28 s, 0.27 N; these 0.17/0.14, 0.24 s, 0.38 N. Moving
-    # base, 12 s, force error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, these 0.90 N,
-    # 0.4/3/110 0.77 N but noisier on the still base (RMS 0.085 against 0.057 N, 10 s). The
-    # canopy's 0.1/3/60 overshoots 36 %. README, "The force loop".
-    kp_force: 0.3
+    # (a 5 N step moves the pad 0.37 mm, 7 counts). Model (paper hardware): zeta 0.75 at
+    # 6.8 Hz, gain margin 16 dB, phase margin 60 deg. Simulated on paper hardware,
+    # 2026-12-15, the paper's steps, still base, 32 s (step overshoot sensor / true, mean
+    # step settling sensor / true, force error max): 0.2/1.5/70 0.16/0.16, 0.34/0.30 s,
+    # 0.27 N; 0.2/2/80 0.19/0.18, 0.29/0.27 s, 0.32 N; 0.3/2/90 0.17/0.14, 0.35/0.24 s,
+    # 0.38 N (seeds 1, 2: 0.31, 0.26 s on the sensor); 0.3/2/80 0.16/0.15, 0.31/0.21 s;
+    # these 0.17/0.16, 0.26/0.25 s, 0.31 N (seeds 1, 2: 0.18/0.16, 0.30/0.27 s and
+    # 0.18/0.17, 0.27/0.25 s). The sensor's mean settling is noise-limited: more kv_force
+    # feeds more of the encoders' quantisation into the force. Moving base, 12 s, force
+    # error max: 0.2/1/70 1.17 N, 0.15/1.5/90 1.16 N, 0.3/2/90 0.90 N. The canopy's
+    # 0.1/3/60 overshoots 36 %. README, "The force loop".
+    kp_force: 0.25
     ki_force: 2.0
-    kv_force: 90.0
+    kv_force: 80.0
   task:
     p0_W: [0.0, -0.25, 0.63]
     rpy0_W: [3.141592653589793, 0.0, 0.0]

@@ -50,7 +50,7 @@ def test_a_profile_is_a_layer_beneath_the_scenarios_own():
     ideal = build_scenario("force_moving", overrides=["hardware=ideal"])
     assert ideal.hardware == "ideal"
     assert not (ideal.link.enabled or ideal.base_drive.enabled or ideal.encoders.enabled)
-    assert ideal.gains.kv_force == 90.0 and ideal.gains.ki_force == 2.0  # the entry's own
+    assert ideal.gains.kv_force == 80.0 and ideal.gains.ki_force == 2.0  # the entry's own
     paper = build_scenario("force_moving", overrides=["link.enabled=false"])
     assert paper.hardware == "paper" and not paper.link.enabled and paper.encoders.enabled
     assert load_scenario(data="hardware: paper").link.enabled
