@@ -5,24 +5,36 @@ Exit codes: 0 done (``bench`` too when targets are missed: they are reported, no
 1 a simulation stopped early (non-finite state) or a benchmark measurement failed; 2 bad
 input (unknown
 scenario, bad ``--set``, out-of-range value, missing file) or a usage error. Bad input is
-reported as one line ``mobile-osf: error: <message>`` on stderr, and nothing is written.
+reported as one line ``mobile-osf: error: <message>`` on stderr (argparse's usage errors as
+one line ``mobile-osf COMMAND: error: <message> (see mobile-osf COMMAND --help)``), and
+nothing is written. A setting that is valid but does nothing, or a force run that never
+made contact, is a ``mobile-osf: warning:`` line; the exit code is unchanged.
 """
 
 import argparse
 import contextlib
 import math
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
 from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.diagrams.experiment import make_experiment
-from mobile_osf.diagrams.graph import write_graph
-from mobile_osf.diagrams.run import RunResult, build_scenario, run, scenario_names
+from mobile_osf.diagrams.graph import RENDERED_FORMATS, write_graph
+from mobile_osf.diagrams.run import (
+    RunResult,
+    build_scenario,
+    run,
+    run_warnings,
+    scenario_names,
+    setting_warnings,
+)
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError
 from mobile_osf.diagrams.sweep import MAX_RUNS as SWEEP_MAX_RUNS
 from mobile_osf.diagrams.sweep import format_table, plan_sweep, run_sweep
@@ -120,6 +132,23 @@ def _check_duration(duration_s: float | None) -> None:
         message = check_value("--duration", duration_s, float, range_of(Scenario, "duration_s"))
         if message is not None:
             raise ScenarioError(message)
+
+
+def _warn(*scenarios: Scenario) -> None:
+    """Prints each setting that is valid but does nothing (setting_warnings) once, on
+    stderr; the command goes on."""
+    seen: set[str] = set()
+    for scenario in scenarios:
+        for message in setting_warnings(scenario):
+            if message not in seen:
+                seen.add(message)
+                print(f"{PROG}: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _warn_after_run(scenario: Scenario, metrics: dict, label: str | None = None) -> None:
+    """A finished run's warnings (run_warnings: a force task that never made contact)."""
+    for message in run_warnings(scenario, metrics, label):
+        print(f"{PROG}: warning: {message}", file=sys.stderr, flush=True)
 
 
 def _validate(scenario: Scenario) -> None:
@@ -224,6 +253,7 @@ def run_command(
             name, scenario_file=scenario_file, overrides=list(overrides), duration_s=duration_s
         )
         _validate(scenario)
+    _warn(scenario)
     viewer = make_meshcat(port) if meshcat else None
     if viewer is not None:
         print(f"meshcat: {viewer.web_url()}", flush=True)
@@ -236,6 +266,7 @@ def run_command(
         figure=figure,
     )
     print_summary(result)
+    _warn_after_run(result.scenario, result.metrics)
     if viewer is not None:
         print(f"meshcat: {viewer.web_url()} (the run is recorded: use the Animation controls)")
         _wait_for_enter(wait)
@@ -246,14 +277,29 @@ def run_command(
     return 0
 
 
-def graph_path(name: str, out: str | Path | None) -> Path:
-    """The .dot file ``graph`` writes (the .svg goes next to it)."""
+def graph_path(name: str, out: str | Path | None) -> tuple[Path, str, bool]:
+    """Where ``graph --out`` writes: (the .dot file, the format rendered beside it, whether
+    that render was asked for). ``FILE.dot`` (default ``out/graph/NAME.dot``), a FILE
+    without a suffix (FILE.dot) or an existing folder (FOLDER/NAME.dot): the .dot and an
+    .svg when Graphviz is installed; ``FILE.svg``, ``.png`` or ``.pdf``: that file, which
+    needs Graphviz, and FILE.dot beside it. Another suffix is an error."""
     if out is None:
-        return Path("out") / "graph" / f"{name}.dot"
+        return Path("out") / "graph" / f"{name}.dot", "svg", False
     path = Path(out)
-    if path.suffix in (".dot", ".svg"):
-        return path.with_suffix(".dot")
-    return path.with_name(path.name + ".dot")
+    if path.is_dir():
+        return path / f"{name}.dot", "svg", False
+    suffix = path.suffix.lower()
+    if suffix == ".dot":
+        return path, "svg", False
+    if suffix[1:] in RENDERED_FORMATS:
+        return path.with_suffix(".dot"), suffix[1:], True
+    if suffix:
+        formats = ", ".join(f".{f}" for f in ("dot", *RENDERED_FORMATS))
+        raise ScenarioError(
+            f"--out {str(out)!r}: a graph is written as {formats} (or FILE without a "
+            f"suffix: FILE.dot and FILE.svg), not {path.suffix}"
+        )
+    return path.with_name(path.name + ".dot"), "svg", False
 
 
 def graph(
@@ -263,17 +309,26 @@ def graph(
     scenario_file: str | None = None,
     overrides: Sequence[str] = (),
 ) -> int:
-    """``mobile-osf graph``: the experiment's diagram as Graphviz (and SVG with ``dot``)."""
-    dot_path = graph_path(name, out)
+    """``mobile-osf graph``: the experiment's diagram as Graphviz (and SVG, PNG or PDF with
+    ``dot``)."""
     with _checking_input():
+        dot_path, fmt, required = graph_path(name, out)
+        rendered = dot_path.with_suffix(f".{fmt}")
+        if required and shutil.which("dot") is None:
+            raise ScenarioError(
+                f"--out {str(out)!r} needs Graphviz 'dot' to render {fmt.upper()}: install it "
+                f"(apt-get install graphviz), or write the source with --out {dot_path}"
+            )
+        _check_out_folder(dot_path.parent)
+        for path in (dot_path, rendered):
+            if path.is_dir():
+                raise ScenarioError(f"--out: {str(path)!r} is a folder")
         scenario = build_scenario(name, scenario_file=scenario_file, overrides=list(overrides))
         experiment = make_experiment(scenario)
-        for parent in (dot_path.parent, *dot_path.parent.parents):
-            if parent.exists() and not parent.is_dir():
-                raise ScenarioError(f"--out: {str(parent)!r} exists and is not a folder")
+    _warn(scenario)
     dot_path.parent.mkdir(parents=True, exist_ok=True)
-    messages = write_graph(experiment.diagram, dot_path)
-    for path in (dot_path, dot_path.with_suffix(".svg")):
+    messages = write_graph(experiment.diagram, dot_path, fmt=fmt, required=required)
+    for path in (dot_path, rendered):
         if path.exists():
             print(f"wrote {path}")
     for message in messages:
@@ -315,10 +370,18 @@ def reproduce(
     with _checking_input():
         if not (math.isfinite(duration_scale) and duration_scale > 0):
             raise ScenarioError(f"--duration-scale must be > 0, got {duration_scale!r}")
-        if ablation_duration_s is None:
-            ablation_duration_s = DEFAULT_DURATION_S * duration_scale
-        elif not (math.isfinite(ablation_duration_s) and ablation_duration_s > 0):
-            raise ScenarioError(f"--ablation-duration must be > 0 s, got {ablation_duration_s!r}")
+        durations = range_of(Scenario, "duration_s")
+
+        def scaled(label: str, seconds: float) -> float:
+            # Each run's duration times --duration-scale stays in duration_s's range.
+            value = seconds * duration_scale
+            if check_value("duration", value, float, durations) is not None:
+                raise ScenarioError(
+                    f"--duration-scale {duration_scale:g} makes {label} {value:g} s long: "
+                    f"every duration must be in {durations.interval()}"
+                )
+            return value
+
         names = list(dict.fromkeys(only)) if only else scenario_names()
         plan = []  # (profile, scenario)
         # Each still-base run again under the 9-joint law, named FULL_LAW_RUNS[n].
@@ -328,15 +391,21 @@ def reproduce(
         ]
         for n, label, extra in runs:
             full = build_scenario(n)
+            duration_s = scaled(n, full.duration_s)
             for profile in PROFILES:
                 scenario = build_scenario(
-                    n,
-                    overrides=[f"hardware={profile}", *extra],
-                    duration_s=full.duration_s * duration_scale,
+                    n, overrides=[f"hardware={profile}", *extra], duration_s=duration_s
                 )
                 scenario.name = label
                 plan.append((profile, scenario))
-        variants = ablation_scenarios(names, ablation_duration_s) if ablation else {}
+        variants = {}
+        if ablation:
+            if ablation_duration_s is None:
+                ablation_duration_s = scaled("the ablation runs", DEFAULT_DURATION_S)
+            message = check_value("--ablation-duration", ablation_duration_s, float, durations)
+            if message is not None:
+                raise ScenarioError(message)
+            variants = ablation_scenarios(names, ablation_duration_s)
         folders = [*PROFILES, *(f"{p}/{label}" for p in PROFILES for _, label, _ in runs)]
         if variants:
             folders += ["ablation", *(f"ablation/{n}" for n in variants)]
@@ -349,6 +418,7 @@ def reproduce(
         for runs in variants.values():
             for scenario in runs.values():
                 _validate(scenario)
+    _warn(*(s for _, s in plan), *(s for runs in variants.values() for s in runs.values()))
     total = len(plan) + sum(len(runs) for runs in variants.values())
     count = 0
     stopped = []
@@ -369,6 +439,7 @@ def reproduce(
             stopped.append(label)
         print(f"{label}:")
         print_summary(result)
+        _warn_after_run(result.scenario, result.metrics, label)
     ablation_results: dict[str, dict[str, dict]] = {}
     for name, runs in variants.items():
         ablation_results[name] = {}
@@ -389,6 +460,7 @@ def reproduce(
                 f"{c.label} {fmt(metric(m, c.key, c.index), c.unit)}" for c in COLUMNS[name]
             )
             print(f"{label}: {values}, status {m.get('status')}")
+            _warn_after_run(result.scenario, m, label)
     report = write_report(
         results,
         Path(out_dir),
@@ -460,7 +532,10 @@ def sweep(
             duration_s=duration_s,
             metrics=metrics,
         )
+    _warn(*(c.scenario for c in plan.combinations))
     result = run_sweep(plan, out_dir=out_dir, progress=not quiet)
+    for combination, done in zip(plan.combinations, result.runs, strict=True):
+        _warn_after_run(combination.scenario, done["metrics"], combination.label)
     print(format_table(result))
     if result.skipped:
         print(f"not shown (null in every run): {', '.join(result.skipped)}")
@@ -500,6 +575,7 @@ def force_loop(
         if all(m > 0.5 for m in scenario.task.motion_mask_F):
             raise ScenarioError(f"scenario {name!r} has no force-controlled axis")
         _check_out_folder(out_dir)
+    _warn(scenario)
     data = fl.analyse(
         name,
         overrides=list(overrides),
@@ -606,9 +682,17 @@ def _add_meshcat_options(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line, as every other bad input (the usage is
+    in ``--help``); its subcommands' parsers are of this class too."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mobile-osf``."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG,
         description="Operational space control of a PUMA 560 on a Nomad XR4000 base, "
         "simulated in Drake: the paper's experiments.",
@@ -666,7 +750,9 @@ def make_parser() -> argparse.ArgumentParser:
         "--out",
         default=None,
         metavar="FILE",
-        help="the .dot file (default out/graph/NAME.dot; .svg next to it)",
+        help="FILE.dot (default out/graph/NAME.dot; FILE.svg beside it with Graphviz), "
+        "FILE.svg, FILE.png or FILE.pdf (rendered by Graphviz; FILE.dot beside it), or a "
+        "folder (FOLDER/NAME.dot)",
     )
 
     commands.add_parser(

@@ -113,6 +113,49 @@ def resolve_initial_configuration(scenario: Scenario, *, validated: bool = False
     return scenario
 
 
+# How far inside a surface the pad may start, m: resting on it (the pad's contact under a
+# few newtons is a fraction of a millimetre); deeper, the first step meets the surface's
+# full pressure (2 cm into the table: a 298 N impact at t = 0).
+MAX_START_PENETRATION_M = 0.5e-3
+
+
+def start_penetration(station: Diagram) -> tuple[float, str, str] | None:
+    """The deepest overlap of the station's collision geometries at its default state
+    (``q0``): (depth m, the tool's geometry, the surface's), or None when nothing overlaps.
+    Drake's signed distance (the shapes themselves, not their hydroelastic meshes; the pad's
+    cylinder against the table's box and the canopy's ellipsoid)."""
+    plant = station_plant(station)
+    context = plant.GetMyContextFromRoot(station.CreateDefaultContext())
+    query = plant.get_geometry_query_input_port().Eval(context)
+    inspector = query.inspector()
+    tool = set(plant.GetCollisionGeometriesForBody(plant.GetBodyByName("tool")))
+    deepest = None
+    for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.0):
+        if pair.distance >= 0.0 or deepest is not None and -pair.distance <= deepest[0]:
+            continue
+        if pair.id_A not in tool and pair.id_B not in tool:
+            continue
+        ours, theirs = (pair.id_A, pair.id_B) if pair.id_A in tool else (pair.id_B, pair.id_A)
+        deepest = (-pair.distance, inspector.GetName(ours), inspector.GetName(theirs))
+    return deepest
+
+
+def check_start_outside_surfaces(station: Diagram, scenario: Scenario) -> None:
+    """Raises ScenarioError when the pad starts more than MAX_START_PENETRATION_M inside a
+    surface, naming the depth and the surface."""
+    found = start_penetration(station)
+    if found is None or found[0] <= MAX_START_PENETRATION_M:
+        return
+    depth, _, surface = found
+    where = (
+        f"task.p0_W = {[float(v) for v in scenario.task.p0_W]} by IK" if scenario.solve_q0 else "q0"
+    )
+    raise ScenarioError(
+        f"the tool starts {depth * 1e3:.1f} mm inside {surface} (at {where}); a start may "
+        f"be at most {MAX_START_PENETRATION_M * 1e3:g} mm in: move it out of the surface"
+    )
+
+
 def _fill_defaults_from_q0(scenario: Scenario) -> None:
     """Posture targets that follow the initial configuration unless the scenario gave them."""
     if scenario.posture_from_q0:
@@ -245,7 +288,10 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     scenario = resolve_initial_configuration(copy.deepcopy(scenario), validated=True)
     _fill_defaults_from_q0(scenario)
     builder = DiagramBuilder()
-    station = builder.AddNamedSystem("station", make_station(scenario, meshcat, validated=True))
+    station = make_station(scenario, meshcat, validated=True)
+    # A start inside the canopy or the table would be an impact at t = 0: refused.
+    check_start_outside_surfaces(station, scenario)
+    station = builder.AddNamedSystem("station", station)
     plant = station_plant(station)
     model = make_controller_plant(scenario, validated=True)
     initializers: list[Callable[[Context], None]] = []

@@ -12,16 +12,28 @@ def graphviz_text(diagram: Diagram) -> str:
     return diagram.GetGraphvizString(max_depth=2, options={"plant/split": "I/O"})
 
 
-def write_graph(diagram: Diagram, stem: Path) -> list[str]:
-    """Writes ``stem.dot`` and, if ``dot`` is installed, ``stem.svg``. Returns messages."""
+# The formats ``dot`` renders for ``graph --out FILE.EXT`` (FILE.dot, the source, is always
+# written beside it).
+RENDERED_FORMATS = ("svg", "png", "pdf")
+
+
+def write_graph(
+    diagram: Diagram, stem: Path, fmt: str = "svg", required: bool = False
+) -> list[str]:
+    """Writes ``stem.dot`` and, if ``dot`` is installed, ``stem.<fmt>`` (one of
+    RENDERED_FORMATS); ``required``: the caller checked that ``dot`` is there (the render
+    is what was asked for). Returns messages."""
     stem = Path(stem)
     dot_path = stem.with_suffix(".dot")
     dot_path.write_text(graphviz_text(diagram))
     dot = shutil.which("dot")
     if dot is None:
+        if required:
+            raise RuntimeError(f"Graphviz 'dot' is not installed: cannot render {stem}.{fmt}")
         return [
             f"wrote {dot_path}; Graphviz 'dot' is not installed, so no SVG: install it "
             f"(apt-get install graphviz) and run: dot -Tsvg {dot_path} -o {stem}.svg"
         ]
-    subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(stem.with_suffix(".svg"))], check=True)
+    target = stem.with_suffix(f".{fmt}")
+    subprocess.run([dot, f"-T{fmt}", str(dot_path), "-o", str(target)], check=True)
     return []

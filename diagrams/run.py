@@ -39,6 +39,7 @@ from mobile_osf.diagrams.step_response import (
     setpoint_switches,
     step_response_metrics,
 )
+from mobile_osf.diagrams.yaml_input import reject_tags
 
 SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios.yaml"
 
@@ -71,6 +72,10 @@ def parse_override(text: str) -> str:
     parts = key.strip().split(".")
     if not all(parts):
         raise ScenarioError(f"--set key must be a dotted field name, got {key!r}")
+    try:
+        reject_tags(value, f"--set {text!r}")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
     yaml = _EXPONENT.sub(lambda m: _yaml_float(float(m.group(1))), value.strip())
     for part in reversed(parts):
         yaml = f"{{{part}: {yaml}}}"
@@ -95,7 +100,12 @@ def build_scenario(
         raise ScenarioError(f"unknown scenario {name!r} (one of: {', '.join(names)})")
     layers = [Layer(filename=str(SCENARIOS_FILE), child_name=name)]
     if scenario_file is not None:
-        if not Path(scenario_file).is_file():
+        path = Path(scenario_file)
+        if path.is_dir():
+            raise ScenarioError(
+                f"--scenario-file {scenario_file!r} is a directory, not a YAML file"
+            )
+        if not path.exists():
             raise ScenarioError(f"--scenario-file {scenario_file!r} does not exist")
         layers.append(Layer(filename=scenario_file))
     layers += [Layer(data=parse_override(text)) for text in overrides]
@@ -108,6 +118,40 @@ def build_scenario(
         scenario.duration_s = float(duration_s)
     scenario.name = name
     return scenario
+
+
+def setting_warnings(scenario: Scenario) -> list[str]:
+    """Settings that are valid but do nothing in this scenario (a layer may set them for
+    another, so they are not errors): one line each, for stderr."""
+    warnings = []
+    if scenario.move_base and scenario.still_base_law != "arm":
+        warnings.append(
+            f"still_base_law={scenario.still_base_law} has no effect with move_base true (a "
+            "moving base always runs the 9-joint law); it applies only with move_base false"
+        )
+    return warnings
+
+
+def has_force_task(task) -> bool:
+    """Whether the task pushes (a non-zero force setpoint): its metrics start at contact."""
+    return task.force_high_N != 0.0 or task.force_low_N != 0.0
+
+
+def run_warnings(scenario: Scenario, metrics: dict, label: str | None = None) -> list[str]:
+    """What a finished run (its scenario, metrics.json and ``label``, default its name)
+    should say on stderr although its status is ok: a force task whose pad never touched
+    the surface."""
+    if (
+        metrics.get("status") == "ok"
+        and has_force_task(scenario.task)
+        and metrics.get("first_contact_s") is None
+    ):
+        return [
+            f"{label or scenario.name}: the pad never touched the surface in "
+            f"{scenario.duration_s:g} s (first_contact_s is null): the force task never "
+            "started and its force metrics are empty"
+        ]
+    return []
 
 
 class _Progress:
@@ -246,7 +290,7 @@ def compute_metrics(
     s = TaskReference.slices()
     task = scenario.task
     settle = scenario.metrics.settle_s
-    has_force = task.force_high_N != 0.0 or task.force_low_N != 0.0
+    has_force = has_force_task(task)
     in_contact = diag[ix["in_contact"]] > 0.5
     touched = np.flatnonzero(in_contact) if has_force else np.array([0])
     first_contact_s = float(t[touched[0]]) if has_force and touched.size else None

@@ -42,6 +42,12 @@ from mobile_osf.diagrams.encoders import EncoderConfig
 from mobile_osf.diagrams.joint_friction import ArmFrictionConfig
 from mobile_osf.diagrams.network_link import LinkConfig
 from mobile_osf.diagrams.odometry import OdometryConfig
+from mobile_osf.diagrams.yaml_input import (
+    is_exponent_number,
+    read_scenario_file,
+    reject_tags,
+    yaml_problem,
+)
 from mobile_osf.models import NUM_JOINTS, SCENES
 
 
@@ -306,7 +312,9 @@ def check_yaml_fields(
         kind = fields[key]
         leaf = declared.get(key)
         origin = typing.get_origin(kind)
-        if kind is float and not _is_number(value):
+        # 4.5e1, 1e3, 5e-3: YAML 1.1 leaves them as text, which Drake's typed loader reads
+        # as the number (Python's float()), so they are numbers here too.
+        if kind is float and not (_is_number(value) or is_exponent_number(value)):
             hint = ""
             if isinstance(value, str) and value.strip().lower().lstrip("+-") in (
                 "nan",
@@ -317,16 +325,13 @@ def check_yaml_fields(
             elif isinstance(value, str):
                 try:
                     float(value)
-                    hint = (
-                        " (YAML 1.1 reads 5e-3 or 1.0e9 as text: a number in exponent "
-                        "notation needs a dot and a signed exponent, 5.0e-3 or 1.0e+9; "
-                        "--set accepts 5e-3)"
-                    )
+                    hint = " (quoted text: write the number without quotes)"
                 except ValueError:
                     pass
             raise ScenarioError(f"{name} must be a number{_within(leaf)}, got {value!r}{hint}")
         if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-            raise ScenarioError(f"{name} must be an integer{_within(leaf)}, got {value!r}")
+            hint = " (write it without an exponent)" if is_exponent_number(value) else ""
+            raise ScenarioError(f"{name} must be an integer{_within(leaf)}, got {value!r}{hint}")
         if kind is bool and not isinstance(value, bool):
             raise ScenarioError(f"{name} must be true or false, got {value!r}")
         if kind is str and not isinstance(value, str):
@@ -334,7 +339,10 @@ def check_yaml_fields(
             valid = spec.interval() if spec is not None and spec.choices else "a string"
             raise ScenarioError(f"{name} must be {valid}, got {value!r}")
         if origin is list and typing.get_args(kind) == (float,):
-            if not (isinstance(value, list) and all(_is_number(v) for v in value)):
+            numbers = isinstance(value, list) and all(
+                _is_number(v) or is_exponent_number(v) for v in value
+            )
+            if not numbers:
                 message = check_value(name, value, kind, leaf.spec if leaf else None)
                 raise ScenarioError(message or f"{name} must be a list of numbers, got {value!r}")
         if _schema_fields(kind) is not None:
@@ -354,12 +362,22 @@ class Layer:
 
 
 def _read_layer(layer: Layer) -> dict:
-    """The layer's untyped mapping, checked against the schema (names a bad field)."""
+    """The layer's untyped mapping, checked against the schema (names a bad field). A file
+    must be UTF-8 text, not empty, and no layer may hold a YAML tag (yaml_input.py): checked
+    before anything is loaded from it."""
+    source = "scenario YAML" if layer.filename is None else f"scenario file {layer.filename!r}"
     try:
-        raw = yaml_load(filename=layer.filename, data=layer.data)
+        text = layer.data if layer.filename is None else read_scenario_file(layer.filename)
+        reject_tags(text, source)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        raw = yaml_load(data=text) if text.strip() else None
     except (RuntimeError, OSError, yaml.YAMLError) as e:
-        first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(f"cannot read scenario: {first_line}") from None
+        raise ScenarioError(f"cannot read {source}: {yaml_problem(e)}") from None
+    if raw is None:
+        only = " (nothing but comments)" if text.strip() else ""
+        raise ScenarioError(f"{source} is empty{only}: write the fields it changes")
     if layer.child_name is not None:
         if not isinstance(raw, dict) or layer.child_name not in raw:
             raise ScenarioError(f"no scenario named {layer.child_name!r}")

@@ -38,6 +38,7 @@ from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.report import fmt
 from mobile_osf.diagrams.run import build_scenario, parse_override, run
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError
+from mobile_osf.diagrams.yaml_input import reject_tags
 
 # A sweep is a handful to a few dozen runs; more is almost always a typo in a --vary.
 MAX_RUNS = 50
@@ -139,9 +140,14 @@ def split_values(text: str) -> list[str]:
 
 
 def yaml_value(text: str) -> object:
-    """The value ``--set KEY=text`` would give (as YAML reads it, before the field's type)."""
+    """The value ``--set KEY=text`` would give (as YAML reads it, before the field's type;
+    exponent notation, 1e2, is a number as with --set; a YAML tag is refused)."""
     try:
-        return yaml_load(data=f"{{v: {text}}}")["v"]
+        reject_tags(text, f"value {text!r}")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        return yaml_load(data=parse_override(f"v={text}"))["v"]
     except (yaml.YAMLError, RuntimeError, ValueError, KeyError, TypeError) as e:
         why = getattr(e, "problem", None) or str(e).strip().split("\n")[0]
         raise ScenarioError(f"{text!r} is not a YAML value: {why}") from None
