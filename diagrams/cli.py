@@ -280,13 +280,15 @@ def run_command(
 def graph_path(name: str, out: str | Path | None) -> tuple[Path, str, bool]:
     """Where ``graph --out`` writes: (the .dot file, the format rendered beside it, whether
     that render was asked for). ``FILE.dot`` (default ``out/graph/NAME.dot``), a FILE
-    without a suffix (FILE.dot) or an existing folder (FOLDER/NAME.dot): the .dot and an
+    without a suffix (FILE.dot) or a folder (an existing one, or FOLDER/ with a trailing
+    slash, created: FOLDER/NAME.dot): the .dot and an
     .svg when Graphviz is installed; ``FILE.svg``, ``.png`` or ``.pdf``: that file, which
     needs Graphviz, and FILE.dot beside it. Another suffix is an error."""
     if out is None:
         return Path("out") / "graph" / f"{name}.dot", "svg", False
     path = Path(out)
-    if path.is_dir():
+    # A folder: an existing one, or a new one written with a trailing slash (created).
+    if path.is_dir() or str(out).endswith(("/", os.sep)):
         return path / f"{name}.dot", "svg", False
     suffix = path.suffix.lower()
     if suffix == ".dot":
@@ -297,7 +299,7 @@ def graph_path(name: str, out: str | Path | None) -> tuple[Path, str, bool]:
         formats = ", ".join(f".{f}" for f in ("dot", *RENDERED_FORMATS))
         raise ScenarioError(
             f"--out {str(out)!r}: a graph is written as {formats} (or FILE without a "
-            f"suffix: FILE.dot and FILE.svg), not {path.suffix}"
+            f"suffix: FILE.dot and FILE.svg; or a FOLDER/), not {path.suffix}"
         )
     return path.with_name(path.name + ".dot"), "svg", False
 

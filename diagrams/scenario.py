@@ -331,6 +331,8 @@ def check_yaml_fields(
             raise ScenarioError(f"{name} must be a number{_within(leaf)}, got {value!r}{hint}")
         if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
             hint = " (write it without an exponent)" if is_exponent_number(value) else ""
+            if isinstance(value, float) and value.is_integer():
+                hint = " (write it as an integer: no exponent, no decimal point)"
             raise ScenarioError(f"{name} must be an integer{_within(leaf)}, got {value!r}{hint}")
         if kind is bool and not isinstance(value, bool):
             raise ScenarioError(f"{name} must be true or false, got {value!r}")

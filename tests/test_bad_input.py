@@ -185,7 +185,16 @@ def test_graph_out_writes_the_format_its_suffix_names(tmp_path, capsys):
     names = sorted(p.name for p in folder.iterdir())
     assert names == ["free_motion_low.dot", "free_motion_low.svg"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["graphs", "x.dot", "x.pdf", "x.png"]
+    # A folder that does not exist yet, written with a trailing slash, is created.
+    assert main(["graph", "free_motion_low", "--out", str(tmp_path / "new") + "/"]) == 0
+    assert (tmp_path / "new" / "free_motion_low.dot").is_file()
     capsys.readouterr()
+
+
+def test_an_integer_field_given_an_integral_float_says_how_to_write_it(capsys):
+    """--set base_drive.seed=1e3 reads as 1000.0: the message says to write an integer."""
+    line = refused(capsys, "run", "force_stationary", "--set", "base_drive.seed=1e3")
+    assert "base_drive.seed must be an integer" in line and "no exponent" in line
 
 
 def test_graph_out_with_another_suffix_or_unwritable_is_refused(tmp_path, capsys):
