@@ -1,6 +1,7 @@
 # Two commands a new user needs; each sets itself up on a fresh machine.
 #   make demo   run the main job (canopy polishing with a moving base; replay, figure, metrics)
 #   make test   lint and run the test suite
+#   make soak   10 simulated minutes of polish_moving: force error drift, NaN check, memory
 # The interpreter: PYTHON=... if given, else what .ci/python picks (the newest CPython 3.12
 # or 3.13 found, for current Drake; else python3 >= 3.11 with Drake 1.51).
 PYTHON ?=
@@ -8,7 +9,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench reproduce clean
+.PHONY: demo test lint bench reproduce soak clean
 
 # A half-made venv (e.g. venv without ensurepip) is removed, so the next make starts over.
 .DELETE_ON_ERROR:
@@ -34,6 +35,12 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/mobile-osf reproduce --out out
+
+# About 10 minutes of wall time on the 2-core machine; the summary also goes to out/soak.json.
+SOAK_S ?= 600
+soak: $(STAMP)
+	@mkdir -p out
+	$(BIN)/python -m mobile_osf.diagrams.soak polish_moving --duration $(SOAK_S) --out out/soak.json
 
 clean:
 	rm -rf out build *.egg-info

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
+from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, rng
 
 FloatArray = NDArray[np.float64]
@@ -105,11 +106,19 @@ class BaseVelocityServo(LeafSystem):
       acceleration, or a non-finite command), else 0.0.
 
     Both outputs are discrete state (no direct feedthrough) and start at zero.
+
+    ``stall_windows_s``: windows ``(start, end)`` of simulated time (an injected
+    ``base_stall``, :mod:`mobile_osf.diagrams.faults`) in which the speed caps are 0: the
+    ticks inside them step towards zero velocity at the acceleration caps, and count as
+    saturated while the command is not zero.
     """
 
-    def __init__(self, config: BaseServoConfig) -> None:
+    def __init__(
+        self, config: BaseServoConfig, *, stall_windows_s: tuple[tuple[float, float], ...] = ()
+    ) -> None:
         super().__init__()
         self._config = config.validate()
+        self._stalls = time_windows.windows(stall_windows_s, "stall_windows_s")
         self._command_port = self.DeclareVectorInputPort(name="velocity_command", size=BASE_DOF)
         self._desired_state = self.DeclareDiscreteState(2 * BASE_DOF)
         self._saturated_state = self.DeclareDiscreteState(1)
@@ -133,8 +142,12 @@ class BaseVelocityServo(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._desired_state).get_value()
-        q_next, v_next, saturated = servo_step(
-            x[:BASE_DOF], x[BASE_DOF:], self._command_port.Eval(context), self._config
-        )
+        command = self._command_port.Eval(context)
+        stalled = bool(self._stalls) and time_windows.active(context.get_time(), self._stalls) >= 0
+        if stalled:  # speed caps of 0: the target is standstill
+            capped = bool(np.any(command != 0.0))
+            command = np.zeros(BASE_DOF)
+        q_next, v_next, saturated = servo_step(x[:BASE_DOF], x[BASE_DOF:], command, self._config)
+        saturated = saturated or (stalled and capped)
         discrete_state.set_value(self._desired_state, np.concatenate((q_next, v_next)))
         discrete_state.set_value(self._saturated_state, [1.0 if saturated else 0.0])

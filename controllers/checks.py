@@ -16,7 +16,9 @@ that depends on another field), and raises one error naming the full dotted fiel
     gains.kv_force must be in [0, 1e4] 1/s, got -1.0
 
 A non-dataclass struct (Drake's ``MultibodyPlantConfig``) is declared where it is used, with
-:func:`struct`. Every number has an upper bound: a value far outside what the field means
+:func:`struct`. A list of configuration dataclasses (``list[FaultEvent]``) declares its
+length with ``rng([], max_size=...)``; the walker checks each entry as a dataclass and names
+it ``events[0].start_s``. Every number has an upper bound: a value far outside what the field means
 (``1e308``) must not reach the arithmetic of a run.
 """
 
@@ -184,7 +186,16 @@ def span(**kwargs: Any) -> Range:
 # The walker.
 
 
-_DATACLASS, _STRUCT, _VALUE = "dataclass", "struct", "value"
+_DATACLASS, _STRUCT, _VALUE, _ENTRIES = "dataclass", "struct", "value", "entries"
+
+
+def entry_class(kind: object) -> type | None:
+    """The dataclass ``C`` of a ``list[C]`` annotation, else None."""
+    if typing.get_origin(kind) is list:
+        args = typing.get_args(kind)
+        if len(args) == 1 and dataclasses.is_dataclass(args[0]):
+            return args[0]
+    return None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -194,7 +205,8 @@ class Leaf:
     name: str
     kind: object  # the annotation: float, int, bool, str, list[float], a class
     spec: Range | None
-    # _DATACLASS (walked), _STRUCT (a Drake struct: its fields in ``fields``) or _VALUE.
+    # _DATACLASS (walked), _STRUCT (a Drake struct: its fields in ``fields``), _ENTRIES (a
+    # list of dataclasses: ``kind`` is the entry's class, each entry walked) or _VALUE.
     shape: str = _VALUE
     fields: tuple["Leaf", ...] = ()
 
@@ -202,6 +214,9 @@ class Leaf:
 def _leaf(f: dataclasses.Field, kind: object) -> Leaf:
     if dataclasses.is_dataclass(kind):
         return Leaf(f.name, kind, None, _DATACLASS)
+    entry = entry_class(kind)
+    if entry is not None:
+        return Leaf(f.name, entry, f.metadata.get(RANGE_KEY), _ENTRIES)
     if hasattr(kind, "__fields__"):  # a Drake struct, e.g. MultibodyPlantConfig
         ranges = f.metadata.get(STRUCT_KEY, {})
         fields = tuple(Leaf(g.name, g.type, ranges.get(g.name)) for g in kind.__fields__)
@@ -218,11 +233,14 @@ def leaves(cls: type) -> tuple[Leaf, ...]:
 
 def walk_fields(cls: type, prefix: str = "") -> Iterator[tuple[str, object, Range | None]]:
     """Every leaf of the configuration tree of ``cls``: (dotted name, type, Range or None),
-    nested dataclasses and declared structs expanded."""
+    nested dataclasses and declared structs expanded; the fields of a list of dataclasses
+    as those of its first entry, ``events[0].start_s``."""
     for leaf in leaves(cls):
         name = f"{prefix}.{leaf.name}" if prefix else leaf.name
         if leaf.shape == _DATACLASS:
             yield from walk_fields(leaf.kind, name)
+        elif leaf.shape == _ENTRIES:
+            yield from walk_fields(leaf.kind, f"{name}[0]")
         elif leaf.shape == _STRUCT:
             for sub in leaf.fields:
                 yield f"{name}.{sub.name}", sub.kind, sub.spec
@@ -307,6 +325,25 @@ def check_value(name: str, value: object, kind: object, spec: Range | None) -> s
     return None
 
 
+def _check_entries(value: object, name: str, leaf: Leaf) -> str | None:
+    """The first message of a list of dataclasses ``value`` (field ``name``), or None: its
+    length against the declared ``max_size``, then each entry, named ``name[i]``."""
+    cls = leaf.kind
+    spec = leaf.spec if leaf.spec is not None else _NO_RANGE
+    if not isinstance(value, list):
+        return f"{name} must be a list of {cls.__name__} mappings, got {value!r}"
+    if spec.max_size is not None and len(value) > spec.max_size:
+        return f"{name} must be a list of at most {spec.max_size} entries, got {len(value)}"
+    for i, entry in enumerate(value):
+        entry_name = f"{name}[{i}]"
+        if not isinstance(entry, cls):
+            return f"{entry_name} must be a {cls.__name__} mapping, got {entry!r}"
+        message = _check(entry, entry_name)
+        if message is not None:
+            return message
+    return None
+
+
 def _check(config: object, prefix: str) -> str | None:
     """The first message of ``config`` (a dataclass instance), or None."""
     for leaf in leaves(type(config)):
@@ -320,6 +357,9 @@ def _check(config: object, prefix: str) -> str | None:
             message = check_value(
                 f"{prefix}.{leaf.name}" if prefix else leaf.name, value, kind, spec
             )
+        elif shape == _ENTRIES:
+            name = f"{prefix}.{leaf.name}" if prefix else leaf.name
+            message = _check_entries(value, name, leaf)
         else:
             name = f"{prefix}.{leaf.name}" if prefix else leaf.name
             if not isinstance(value, leaf.kind):

@@ -29,6 +29,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
+from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.counter_rng import CounterRng
 
@@ -177,6 +178,15 @@ class ForceSensor(LeafSystem):
 
     The tool mass and COM are the weld child body's, read from the finalized plant at
     construction: that body must be everything the sensor carries.
+
+    Injected faults (:mod:`mobile_osf.diagrams.faults`), windows ``[start, end)`` of
+    simulated time acting on the samples inside them (:mod:`time_windows`): ``spikes``
+    ``(start, end, value)``: both outputs read ``value`` on axis ``fault_axis`` (0..5 of
+    ``[m; f]``) of the tool_tip frame (``fault_axis_in_tool_frame``) or of world, the rest
+    of the wrench as measured, for every sample in the window and at least one (the first
+    at or after ``start``); ``dropouts`` ``(start, end)``: both outputs hold their value
+    of the sample before the window (the filter runs on, as the JR3's DSP does when its
+    readings stop reaching the controller).
     """
 
     def __init__(
@@ -186,9 +196,28 @@ class ForceSensor(LeafSystem):
         *,
         joint_name: str = "ft_sensor",
         tip_frame_name: str = "tool_tip",
+        spikes: tuple[tuple[float, float, float], ...] = (),
+        dropouts: tuple[tuple[float, float], ...] = (),
+        fault_axis: int = 5,
+        fault_axis_in_tool_frame: bool = True,
     ) -> None:
         super().__init__()
         config.validate()
+        if fault_axis not in range(WRENCH_SIZE):
+            raise ValueError(f"fault_axis must be an index 0..5, got {fault_axis!r}")
+        spike_values = [float(v) for _, _, v in spikes]
+        if not all(math.isfinite(v) for v in spike_values):
+            raise ValueError(f"spike values must be finite, got {spike_values!r}")
+        spike_spans = time_windows.sample_windows(
+            time_windows.windows([(a, b) for a, b, _ in spikes], "spikes"), config.period_s
+        )
+        order = sorted(range(len(spikes)), key=lambda i: (spikes[i][0], spikes[i][1]))
+        self._spikes = spike_spans
+        self._spike_values = tuple(spike_values[i] for i in order)
+        self._dropouts = time_windows.windows(dropouts, "dropouts")
+        self._faulty = bool(self._spikes or self._dropouts)
+        self._fault_axis = int(fault_axis)
+        self._fault_axis_in_tool_frame = bool(fault_axis_in_tool_frame)
         if not plant.is_finalized():
             raise ValueError("ForceSensor needs a finalized plant")
         joint = plant.GetJointByName(joint_name)
@@ -208,7 +237,9 @@ class ForceSensor(LeafSystem):
         self._X_BS = X_BS
         self._mass = tool.default_mass()
         self._p_SoScm_S = X_SB.multiply(tool.default_com())
-        self._p_SoTip_S = X_SB.multiply(tip.GetFixedPoseInBodyFrame()).translation()
+        X_STip = X_SB.multiply(tip.GetFixedPoseInBodyFrame())
+        self._p_SoTip_S = X_STip.translation()
+        self._R_STip = X_STip.rotation().matrix()
         self._g_W = np.array(plant.gravity_field().gravity_vector())
         self._alpha = low_pass_coefficient(config.cutoff_hz, config.period_s)
         self._bias = np.array(config.bias, dtype=np.float64)
@@ -402,6 +433,8 @@ class ForceSensor(LeafSystem):
         filtered.append(tick + 1.0)
         discrete_state.set_value(self._filter_state, np.array(filtered))
         discrete_state.set_value(self._sensor_state, F_S)
+        if self._faulty:
+            self._apply_faults(context, discrete_state, R_WS)
 
     def _update_reference(self, context: Context, discrete_state: DiscreteValues) -> None:
         """The sensor's sample in plain numpy: the specification :meth:`_update` must match
@@ -425,3 +458,33 @@ class ForceSensor(LeafSystem):
         discrete_state.set_value(self._filter_state, np.append(filtered, tick + 1.0))
         discrete_state.set_value(self._sensor_state, F_S)
         discrete_state.set_value(self._tip_state, F_Tip_W)
+        if self._faulty:
+            self._apply_faults(context, discrete_state, R_WS)
+
+    def _apply_faults(
+        self, context: Context, discrete_state: DiscreteValues, R_WS: FloatArray
+    ) -> None:
+        """The injected faults of this sample, on the outputs just computed: a dropout
+        puts back the outputs of the sample before; a spike sets the fault axis."""
+        t = context.get_time()
+        if time_windows.active(t, self._dropouts) >= 0:
+            for index in (self._sensor_state, self._tip_state):
+                discrete_state.set_value(index, context.get_discrete_state(index).get_value())
+            return
+        spike = time_windows.active(t, self._spikes)
+        if spike < 0:
+            return
+        # The axis's direction in world: tool_tip's (R_WS R_STip) or world's own.
+        axis, block = self._fault_axis % 3, slice(3, 6) if self._fault_axis >= 3 else slice(0, 3)
+        d_W = (R_WS @ self._R_STip)[:, axis] if self._fault_axis_in_tool_frame else np.eye(3)[axis]
+        F_Tip_W = discrete_state.get_mutable_vector(self._tip_state).get_mutable_value()
+        delta_W = (self._spike_values[spike] - float(d_W @ F_Tip_W[block])) * d_W
+        F_Tip_W[block] += delta_W
+        # The same change of the wrench about So in S: a force added at the tip also adds
+        # its moment p_SoTip x df about So.
+        F_S = discrete_state.get_value(self._sensor_state).copy()
+        delta_S = R_WS.T @ delta_W
+        F_S[block] += delta_S
+        if self._fault_axis >= 3:
+            F_S[:3] += np.cross(self._p_SoTip_S, delta_S)
+        discrete_state.set_value(self._sensor_state, F_S)

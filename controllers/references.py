@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.layouts import (
     NUM_JOINTS,
@@ -188,12 +189,30 @@ class TaskReferenceSource(LeafSystem):
     world, exact derivatives of the pose; masks and task frame from the config; desired
     wrench in the task frame (N m, N). No state: the output depends on time only (on
     nothing when :attr:`is_constant`), and equals ``value(t).pack()`` bit for bit.
+
+    ``setpoint_windows``: ``(start, end, value)`` in simulated time (an injected
+    ``force_setpoint``, :mod:`mobile_osf.diagrams.faults`): inside the window the setpoint
+    on ``wrench_axis_F`` is ``value`` instead of the square wave's (a planned lift-off with
+    a value of the opposite sign, or a setpoint the arm cannot reach).
     """
 
-    def __init__(self, config: TaskConfig) -> None:
+    def __init__(
+        self,
+        config: TaskConfig,
+        *,
+        setpoint_windows: tuple[tuple[float, float, float], ...] = (),
+    ) -> None:
         super().__init__()
         self._config = config.validate()
         c = config
+        values = [float(v) for _, _, v in setpoint_windows]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"setpoint_windows values must be finite, got {values!r}")
+        order = sorted(range(len(values)), key=lambda i: tuple(setpoint_windows[i][:2]))
+        self._setpoint_spans = time_windows.windows(
+            [w[:2] for w in setpoint_windows], "setpoint_windows"
+        )
+        self._setpoint_values = tuple(values[i] for i in order)
         self._p0_W = np.array(c.p0_W, dtype=float)
         self._R0 = RollPitchYaw(np.array(c.rpy0_W, dtype=float)).ToRotationMatrix().matrix()
         self._z0_W = self._R0[:, 2].copy()
@@ -235,6 +254,7 @@ class TaskReferenceSource(LeafSystem):
             and not any(c.sine2_amplitude_W)
             and c.yaw_amplitude_rad == 0.0
             and c.force_high_N == c.force_low_N
+            and not self._setpoint_spans
         )
         self._task_reference_port = self.DeclareVectorOutputPort(
             name="task_reference",
@@ -279,7 +299,7 @@ class TaskReferenceSource(LeafSystem):
         A_WD = np.concatenate([self._z0_W * ddpsi, a_WD])
 
         wrench_d_F = np.zeros(_WRENCH_AXES)
-        wrench_d_F[c.wrench_axis_F] = force_setpoint(c, tau)
+        wrench_d_F[c.wrench_axis_F] = self._setpoint(t, tau)
         return TaskReferenceValue(
             p_WD=p_WD,
             R_WD=self._R0 @ Rz,
@@ -290,6 +310,15 @@ class TaskReferenceSource(LeafSystem):
             motion_mask_F=self._motion_mask_F,
             task_frame_is_tool=c.task_frame_is_tool,
         )
+
+    def _setpoint(self, t: float, tau: float) -> float:
+        """The force setpoint at time ``t`` (``tau`` after start_s): an injected window's
+        value, else the square wave's."""
+        if self._setpoint_spans:
+            i = time_windows.active(t, self._setpoint_spans)
+            if i >= 0:
+                return self._setpoint_values[i]
+        return force_setpoint(self._config, tau)
 
     @property
     def is_constant(self) -> bool:
@@ -331,9 +360,9 @@ class TaskReferenceSource(LeafSystem):
             R = (self._R0 @ _rz(math.cos(psi), math.sin(psi))).reshape(9).tolist()
         z0, z1, z2 = self._z0_l
         tail = self._tail_high
-        if c.force_high_N != c.force_low_N:
+        if c.force_high_N != c.force_low_N or self._setpoint_spans:
             tail = list(tail)
-            tail[3 + c.wrench_axis_F] = force_setpoint(c, tau)
+            tail[3 + c.wrench_axis_F] = self._setpoint(t, tau)
         return np.array(
             [
                 *p,

@@ -50,6 +50,7 @@ from pydrake.systems.primitives import (
     SymbolicVectorSystem,
 )
 
+from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.base_velocity_servo import BASE_DOF, BaseServoConfig, servo_step
 from mobile_osf.controllers.checks import Config, is_real, rng
 from mobile_osf.controllers.force_sensor import low_pass_coefficient
@@ -169,6 +170,7 @@ class BaseDrive(LeafSystem):
         - desired_state
         - velocity_reference
         - watchdog_tripped
+        - watchdog_trips
 
     ``velocity_command`` (3): [xdot m/s, ydot m/s, thetadot rad/s] in world (the base's
     joint velocities; the XR4000's "Global" axis mode). ``command_sequence`` (1): a counter
@@ -189,16 +191,26 @@ class BaseDrive(LeafSystem):
     - ``velocity_reference`` (3): v_ref, the ramped, capped setpoint (CARMEN's "trajectory
       velocity"), world frame, same units as the command;
     - ``watchdog_tripped`` (1): 1.0 from the tick the watchdog trips until a new command
-      arrives, else 0.0.
+      arrives, else 0.0;
+    - ``watchdog_trips`` (1): how many times it has tripped (ticks where it went from 0 to
+      1).
+
+    ``stall_windows_s``: windows ``(start, end)`` of simulated time (an injected
+    ``base_stall``, :mod:`mobile_osf.diagrams.faults`) in which the speed caps are 0: the
+    target velocity is zero, as when the watchdog trips, and the base brakes along its
+    ramp and stands until the window ends.
 
     The trajectory is discrete state, so no output feeds an input through; all start at
     zero (q_ref at :meth:`set_initial_position`'s pose); the watchdog timer
     starts at zero at t = 0, as if a command had just arrived.
     """
 
-    def __init__(self, config: BaseDriveConfig) -> None:
+    def __init__(
+        self, config: BaseDriveConfig, *, stall_windows_s: tuple[tuple[float, float], ...] = ()
+    ) -> None:
         super().__init__()
         config.validate()
+        self._stalls = time_windows.windows(stall_windows_s, "stall_windows_s")
         self._servo_config = config.servo_config().validate()
         self._timeout_ticks = timeout_ticks(config)
         self._command_port = self.DeclareVectorInputPort(name="velocity_command", size=BASE_DOF)
@@ -206,6 +218,7 @@ class BaseDrive(LeafSystem):
         # [q_ref; v_ref]: the trajectory position and velocity.
         self._trajectory_state = self.DeclareDiscreteState(2 * BASE_DOF)
         self._tripped_state = self.DeclareDiscreteState(1)
+        self._trips_state = self.DeclareDiscreteState(1)
         # [last command_sequence seen, ticks since the last new command].
         self._watchdog_state = self.DeclareDiscreteState(2)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -232,6 +245,9 @@ class BaseDrive(LeafSystem):
         )
         self._tripped_port = self.DeclareStateOutputPort(
             name="watchdog_tripped", state_index=self._tripped_state
+        )
+        self._trips_port = self.DeclareStateOutputPort(
+            name="watchdog_trips", state_index=self._trips_state
         )
 
     def set_initial_position(self, context: Context, q: ArrayLike) -> None:
@@ -264,7 +280,11 @@ class BaseDrive(LeafSystem):
             sequence, fresh = last_sequence, True
         ticks = 0.0 if fresh else ticks + 1.0
         tripped = ticks >= self._timeout_ticks
-        target = np.zeros(BASE_DOF) if tripped else self._command_port.Eval(context)
+        stalled = bool(self._stalls) and time_windows.active(context.get_time(), self._stalls) >= 0
+        target = np.zeros(BASE_DOF) if tripped or stalled else self._command_port.Eval(context)
+        if tripped and context.get_discrete_state(self._tripped_state).GetAtIndex(0) < 0.5:
+            trips = context.get_discrete_state(self._trips_state).GetAtIndex(0)
+            discrete_state.set_value(self._trips_state, [trips + 1.0])
         x = context.get_discrete_state(self._trajectory_state).get_value()
         q_next, v_next, _ = servo_step(x[:BASE_DOF], x[BASE_DOF:], target, self._servo_config)
         discrete_state.set_value(self._trajectory_state, np.concatenate((q_next, v_next)))
@@ -287,14 +307,19 @@ class BaseDriveHandles:
 
 
 def add_base_drive(
-    builder: DiagramBuilder, config: BaseDriveConfig, *, name_prefix: str = "base_drive"
+    builder: DiagramBuilder,
+    config: BaseDriveConfig,
+    *,
+    name_prefix: str = "base_drive",
+    stall_windows_s: tuple[tuple[float, float], ...] = (),
 ) -> BaseDriveHandles:
-    """Adds the XR4000's drive, :class:`BaseDrive` named ``name_prefix``. Its trajectory
-    [q_ref; v_ref] is the plant's base desired state; the drive's servo is the plant's own
-    PD on the base joints, with the gains of :func:`drive_servo_gains` (set by the station),
-    so its lag also sets how far the base yields to forces."""
+    """Adds the XR4000's drive, :class:`BaseDrive` named ``name_prefix`` (stalled in
+    ``stall_windows_s``). Its trajectory [q_ref; v_ref] is the plant's base desired state;
+    the drive's servo is the plant's own PD on the base joints, with the gains of
+    :func:`drive_servo_gains` (set by the station), so its lag also sets how far the base
+    yields to forces."""
     config.validate()
-    drive = builder.AddNamedSystem(name_prefix, BaseDrive(config))
+    drive = builder.AddNamedSystem(name_prefix, BaseDrive(config, stall_windows_s=stall_windows_s))
     return BaseDriveHandles(
         drive=drive,
         velocity_command=drive.GetInputPort("velocity_command"),

@@ -29,6 +29,7 @@ from mobile_osf.controllers.references import PostureReferenceSource, TaskRefere
 from mobile_osf.diagrams.base_drive import add_base_drive, seed_base_disturbance
 from mobile_osf.diagrams.contact_force import ContactForce
 from mobile_osf.diagrams.encoders import add_arm_encoders
+from mobile_osf.diagrams.faults import add_fault_status
 from mobile_osf.diagrams.ik import solve_tool_pose
 from mobile_osf.diagrams.network_link import BaseStatePredictor, NetworkLink
 from mobile_osf.diagrams.odometry import Odometry
@@ -52,6 +53,7 @@ LOGGED = {
     "base_desired_state": None,
     "task_reference": ("task_reference", "task_reference"),
     "posture_reference": ("posture_reference", "posture_reference"),
+    "fault_status": None,
 }
 
 # The controllers' state [q_base; q_arm; v_base; v_arm] from [q_base; v_base; q_arm; v_arm].
@@ -193,6 +195,7 @@ def _add_measured_state(
                 send_period_s=send_period,
                 receive_period_s=link.receive_period_s,
                 seed=link.seed + 1,
+                stall_windows_s=scenario.faults.windows("link_stall"),
             ),
         )
         builder.Connect(base, uplink.GetInputPort("message"))
@@ -244,13 +247,17 @@ def _add_base_command(
                 send_period_s=scenario.velocity.period_s,
                 receive_period_s=link.receive_period_s,
                 seed=link.seed,
+                stall_windows_s=scenario.faults.windows("link_stall"),
+                loss_windows_s=scenario.faults.windows("command_loss"),
             ),
         )
         builder.Connect(command, downlink.GetInputPort("message"))
         command = downlink.GetOutputPort("delivered")
         sequence = downlink.GetOutputPort("sequence")
     if scenario.base_drive.enabled:
-        drive = add_base_drive(builder, scenario.base_drive)
+        drive = add_base_drive(
+            builder, scenario.base_drive, stall_windows_s=scenario.faults.windows("base_stall")
+        )
         builder.Connect(command, drive.velocity_command)
         if sequence is not None:
             builder.Connect(sequence, drive.command_sequence)
@@ -265,7 +272,10 @@ def _add_base_command(
         initializers.append(start_drive)
     else:
         servo = builder.AddNamedSystem(
-            "base_velocity_servo", BaseVelocityServo(scenario.base_servo)
+            "base_velocity_servo",
+            BaseVelocityServo(
+                scenario.base_servo, stall_windows_s=scenario.faults.windows("base_stall")
+            ),
         )
         builder.Connect(command, servo.GetInputPort("velocity_command"))
         desired = servo.GetOutputPort("desired_state")
@@ -295,7 +305,18 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     plant = station_plant(station)
     model = make_controller_plant(scenario, validated=True)
     initializers: list[Callable[[Context], None]] = []
-    sensor = builder.AddNamedSystem("force_sensor", ForceSensor(plant, scenario.force_sensor))
+    faults = scenario.faults
+    sensor = builder.AddNamedSystem(
+        "force_sensor",
+        ForceSensor(
+            plant,
+            scenario.force_sensor,
+            spikes=faults.valued("sensor_spike"),
+            dropouts=faults.windows("sensor_dropout"),
+            fault_axis=scenario.task.wrench_axis_F,
+            fault_axis_in_tool_frame=scenario.task.task_frame_is_tool,
+        ),
+    )
     torque = builder.AddNamedSystem(
         "osf_torque_controller",
         OsfTorqueController(
@@ -308,7 +329,10 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     velocity = builder.AddNamedSystem(
         "null_space_velocity_controller", NullSpaceVelocityController(model, scenario.velocity)
     )
-    task = builder.AddNamedSystem("task_reference", TaskReferenceSource(scenario.task))
+    task = builder.AddNamedSystem(
+        "task_reference",
+        TaskReferenceSource(scenario.task, setpoint_windows=faults.valued("force_setpoint")),
+    )
     posture = builder.AddNamedSystem("posture_reference", PostureReferenceSource(scenario.posture))
 
     builder.Connect(
@@ -341,7 +365,11 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
         command = still.get_output_port()
     desired = _add_base_command(builder, scenario, command, station, initializers)
 
-    sources = {"measured_state": measured, "base_desired_state": desired}
+    sources = {
+        "measured_state": measured,
+        "base_desired_state": desired,
+        "fault_status": add_fault_status(builder),
+    }
     ports = {
         name: sources[name]
         if source is None

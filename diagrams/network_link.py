@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, is_real, rng
 from mobile_osf.controllers.counter_rng import CounterRng
 
@@ -113,15 +114,20 @@ def _is_seed(value: object) -> bool:
     )
 
 
-def link_queue_capacity(config: LinkDirectionConfig, send_period_s: float) -> int:
+def link_queue_capacity(
+    config: LinkDirectionConfig, send_period_s: float, injected_s: float = 0.0
+) -> int:
     """Rows of the in-flight queue of a :class:`NetworkLink`.
 
     A message is in flight for at most delay_s + jitter_s + the stalls it meets, and in-order
     delivery holds it no longer than its predecessor, which obeys the same bound. The queue
     holds the messages sent over that time with up to :data:`SIZED_CHAINED_STALLS` stall
-    windows chained (none if the config has no stalls), plus :data:`_QUEUE_MARGIN`."""
+    windows chained (none if the config has no stalls), plus :data:`_QUEUE_MARGIN`.
+    ``injected_s``: the longest injected stall window of the link (faults), s, sized for
+    like the config's."""
     stalls_possible = config.stall_s > 0 and (config.stall_rate_hz > 0 or config.stalls_at_s)
-    stall_allowance = SIZED_CHAINED_STALLS * config.stall_s if stalls_possible else 0.0
+    longest = max(config.stall_s if stalls_possible else 0.0, float(injected_s))
+    stall_allowance = SIZED_CHAINED_STALLS * longest
     in_flight_s = config.delay_s + config.jitter_s + stall_allowance
     return math.ceil(in_flight_s / send_period_s) + _QUEUE_MARGIN
 
@@ -150,8 +156,9 @@ class StallSchedule:
 
     Time from 0 is cut into slots of ``slot_s``; slot j starts a random window
     [j slot_s, j slot_s + stall_s) when its draw, a function of (seed, j), falls below
-    ``start_probability``. Each time in ``starts_s`` starts one more window of ``stall_s``.
-    Windows may overlap or touch: they then form one chain."""
+    ``start_probability``. Each time in ``starts_s`` starts one more window of ``stall_s``,
+    and each pair in ``extra_s`` is one more window ``[start, end)`` of its own length (an
+    injected ``link_stall``). Windows may overlap or touch: they then form one chain."""
 
     # Key of the slot draws, integer in [0, 2**64).
     seed: int
@@ -163,6 +170,8 @@ class StallSchedule:
     stall_s: float
     # Start times of the injected windows, s.
     starts_s: tuple[float, ...] = ()
+    # Injected windows of their own lengths, (start, end) s.
+    extra_s: tuple[tuple[float, float], ...] = ()
 
     def _random_starts(self, first_slot: int, last_slot: int) -> FloatArray:
         """Start times of the random windows of slots first_slot..last_slot (inclusive)."""
@@ -178,32 +187,40 @@ class StallSchedule:
 
     def windows(self, t0: float, t1: float) -> list[tuple[float, float]]:
         """The windows [start, end) that overlap [t0, t1), sorted by start, s."""
-        if self.stall_s <= 0 or t1 <= t0:
+        if t1 <= t0:
             return []
+        extra = [(s, e) for s, e in self.extra_s if e > s and s < t1 and e > t0]
+        if self.stall_s <= 0:
+            return sorted(extra)
         random = self._random_starts(
             math.floor((t0 - self.stall_s) / self.slot_s), math.floor(t1 / self.slot_s) + 1
         )
         starts = np.concatenate((random, np.asarray(self.starts_s, dtype=np.float64)))
         starts = np.sort(starts[(starts < t1) & (starts + self.stall_s > t0)])
-        return [(float(s), float(s) + self.stall_s) for s in starts]
+        return sorted([(float(s), float(s) + self.stall_s) for s in starts] + extra)
 
     def _ends_of_windows_containing(self, t: float) -> FloatArray:
         """Ends of the windows with start <= t < end, to within TIME_TOLERANCE_S."""
+        extra = [e for s, e in self.extra_s if s - TIME_TOLERANCE_S <= t < e - TIME_TOLERANCE_S]
+        if self.stall_s <= 0:
+            return np.asarray(extra, dtype=np.float64)
         random = self._random_starts(
             math.floor((t - self.stall_s) / self.slot_s) - 1, math.floor(t / self.slot_s) + 1
         )
         starts = np.concatenate((random, np.asarray(self.starts_s, dtype=np.float64)))
         ends = starts + self.stall_s
         inside = (starts - TIME_TOLERANCE_S <= t) & (t < ends - TIME_TOLERANCE_S)
-        return ends[inside]
+        return np.concatenate((ends[inside], np.asarray(extra, dtype=np.float64)))
 
     def is_stalled(self, t: float) -> bool:
         """Whether time t lies in a stall window."""
-        return self.stall_s > 0 and self._ends_of_windows_containing(t).size > 0
+        if self.stall_s <= 0 and not self.extra_s:
+            return False
+        return self._ends_of_windows_containing(t).size > 0
 
     def release_time(self, t: float) -> float:
         """The end of the chain of windows that contains t; t itself if t is not stalled."""
-        if self.stall_s <= 0:
+        if self.stall_s <= 0 and not self.extra_s:
             return t
         for _ in range(MAX_CHAINED_STALLS):
             ends = self._ends_of_windows_containing(t)
@@ -245,6 +262,7 @@ class _Working:
     sequence: float
     sent_time_s: float
     dropped: float
+    lost: float
 
 
 class NetworkLink(LeafSystem):
@@ -261,6 +279,7 @@ class NetworkLink(LeafSystem):
         - sequence
         - sent_time_s
         - dropped
+        - lost
 
     ``message`` (``size``), in whatever units the message carries, is sampled by the sender
     every ``send_period_s`` from t = 0: sample k, at t_k, is message k. It arrives at
@@ -279,6 +298,14 @@ class NetworkLink(LeafSystem):
     - ``sent_time_s`` (1): when that message was sampled, s (0 before any), so that a
       consumer can compute its staleness, now - sent_time_s, at any time.
     - ``dropped`` (1): messages dropped because the in-flight queue was full.
+    - ``lost`` (1): messages lost in a loss window (below).
+
+    Injected faults (:mod:`mobile_osf.diagrams.faults`), windows ``(start, end)`` of
+    simulated time: ``stall_windows_s`` are stall windows of their own lengths beside the
+    config's (a ``link_stall``: what is sent in one arrives at its end, in order), and a
+    message sampled in one of ``loss_windows_s`` is lost (a ``command_loss``: never
+    delivered, counted in ``lost``; its index is used up, so the jitter of the messages
+    after it is the run's without the loss).
 
     All outputs are discrete state (no direct feedthrough). All draws are functions of
     ``seed`` and the message index or slot, so a run repeats exactly; give the two
@@ -312,9 +339,13 @@ class NetworkLink(LeafSystem):
         receive_period_s: float,
         receive_offset_s: float = 0.0,
         seed: int = 0,
+        stall_windows_s: tuple[tuple[float, float], ...] = (),
+        loss_windows_s: tuple[tuple[float, float], ...] = (),
     ) -> None:
         super().__init__()
         config.validate("link")
+        extra = time_windows.windows(stall_windows_s, "stall_windows_s")
+        self._losses = time_windows.windows(loss_windows_s, "loss_windows_s")
         if not (isinstance(size, int | np.integer) and not isinstance(size, bool) and size >= 1):
             raise ValueError(f"size must be an integer >= 1, got {size!r}")
         for name, value in (
@@ -349,8 +380,11 @@ class NetworkLink(LeafSystem):
             start_probability=float(start_probability),
             stall_s=float(config.stall_s),
             starts_s=tuple(sorted(float(s) for s in config.stalls_at_s)),
+            extra_s=extra,
         )
-        self._capacity = link_queue_capacity(config, send_period_s)
+        self._capacity = link_queue_capacity(
+            config, send_period_s, max((e - s for s, e in extra), default=0.0)
+        )
 
         self._message_port = self.DeclareVectorInputPort(name="message", size=self._size)
         # In-flight queue, a ring of rows [arrival s, send time s, index, value (size)].
@@ -365,6 +399,7 @@ class NetworkLink(LeafSystem):
         self._sequence_state = self.DeclareDiscreteState(1)
         self._sent_time_state = self.DeclareDiscreteState(1)
         self._dropped_state = self.DeclareDiscreteState(1)
+        self._lost_state = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=send_period_s, offset_sec=0.0, update=self._on_send
         )
@@ -383,6 +418,7 @@ class NetworkLink(LeafSystem):
         self._dropped_port = self.DeclareStateOutputPort(
             name="dropped", state_index=self._dropped_state
         )
+        self._lost_port = self.DeclareStateOutputPort(name="lost", state_index=self._lost_state)
 
     @property
     def queue_capacity(self) -> int:
@@ -416,6 +452,7 @@ class NetworkLink(LeafSystem):
             sequence=float(discrete_state.get_value(self._sequence_state)[0]),
             sent_time_s=float(discrete_state.get_value(self._sent_time_state)[0]),
             dropped=float(discrete_state.get_value(self._dropped_state)[0]),
+            lost=float(discrete_state.get_value(self._lost_state)[0]),
         )
 
     def _write(self, link: _Working, discrete_state: DiscreteValues) -> None:
@@ -426,6 +463,7 @@ class NetworkLink(LeafSystem):
         discrete_state.set_value(self._sequence_state, [link.sequence])
         discrete_state.set_value(self._sent_time_state, [link.sent_time_s])
         discrete_state.set_value(self._dropped_state, [link.dropped])
+        discrete_state.set_value(self._lost_state, [link.lost])
 
     def _land(self, link: _Working, now: float) -> None:
         """Moves every message in flight that has arrived by ``now`` to the mailbox, which
@@ -476,7 +514,11 @@ class NetworkLink(LeafSystem):
         # Landing first leaves only messages due after now in the queue, so whether a push
         # drops depends on time alone, not on whether the receiver's tick ran first.
         self._land(link, now)
-        self._push(link, now, self._message_port.Eval(context))
+        if self._losses and time_windows.active(now, self._losses) >= 0:
+            link.book[_NEXT_INDEX] += 1.0
+            link.lost += 1.0
+        else:
+            self._push(link, now, self._message_port.Eval(context))
         self._land(link, now)
         if link.book[_LAST_RECEIVE] == now:
             # The receiver's tick at this instant ran before this sample: read again.

@@ -32,6 +32,7 @@ from mobile_osf.diagrams.experiment import (
     task_frame_rotations,
     tool_poses,
 )
+from mobile_osf.diagrams.faults import fault_metrics
 from mobile_osf.diagrams.graph import write_graph
 from mobile_osf.diagrams.scenario import Layer, Scenario, ScenarioError, load_layers
 from mobile_osf.diagrams.step_response import (
@@ -328,6 +329,7 @@ def compute_metrics(
             "motion_max": _masked_stats(motion_norm, window)[0],
             "rot_max": rot_max,
             "rot_rms": rot_rms,
+            "motion_norm": motion_norm,
         }
 
     seen = motion_stats(e_measured, measured_poses)
@@ -345,6 +347,7 @@ def compute_metrics(
         )
     )  # fmt: skip
     moment_max = None
+    true_error = None
     contact_lost_s = None
     contact_lost_true_s = None
     landing_bounce_s = None
@@ -429,6 +432,14 @@ def compute_metrics(
     if has_force and in_contact.any():
         p_contact = np.array([X.translation()[:2] for X in poses])[in_contact]
         contact_extent = [float(v) for v in p_contact.max(axis=0) - p_contact.min(axis=0)]
+    faults = fault_metrics(
+        scenario.faults,
+        t,
+        force_error_N=true_error,
+        motion_error_m=true["motion_norm"] if mask[3:].any() else None,
+        base_speed_mps=base_speed,
+        status=logs["fault_status"],
+    )
     settings = yaml_load(data=yaml_dump_typed(scenario))
     return {
         "scenario": scenario.name,
@@ -459,6 +470,7 @@ def compute_metrics(
         "contact_lost_s": contact_lost_s,
         "contact_lost_true_s": contact_lost_true_s,
         "landing_bounce_s": landing_bounce_s,
+        "faults": faults,
         "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
         "wall_s": wall_s,
         "settings": settings,

@@ -27,6 +27,7 @@ from mobile_osf.controllers.checks import (
     Leaf,
     check_config,
     check_value,
+    entry_class,
     leaves,
     rng,
     span,
@@ -39,6 +40,7 @@ from mobile_osf.controllers.osf_torque_controller import FrictionCompensationCon
 from mobile_osf.controllers.references import PostureConfig, TaskConfig
 from mobile_osf.diagrams.base_drive import BaseDriveConfig
 from mobile_osf.diagrams.encoders import EncoderConfig
+from mobile_osf.diagrams.faults import FaultsConfig, check_fault_hardware
 from mobile_osf.diagrams.joint_friction import ArmFrictionConfig
 from mobile_osf.diagrams.network_link import LinkConfig
 from mobile_osf.diagrams.odometry import OdometryConfig
@@ -233,9 +235,12 @@ class Scenario(Config):
     task: TaskConfig = field(default_factory=TaskConfig)
     posture: PostureConfig = field(default_factory=PostureConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    # Injected faults, a timeline of events (diagrams/faults.py); none by default.
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
 
     def _cross_checks(self) -> None:
         """The rules between sections (each field already in its range)."""
+        check_fault_hardware(self)
         drive, link = self.base_drive, self.link
         if drive.enabled:
             # The disturbance is sampled at the plant's step (add_base_disturbance).
@@ -347,6 +352,12 @@ def check_yaml_fields(
             if not numbers:
                 message = check_value(name, value, kind, leaf.spec if leaf else None)
                 raise ScenarioError(message or f"{name} must be a list of numbers, got {value!r}")
+        entry = entry_class(kind)
+        if entry is not None:  # a list of mappings, each checked as its dataclass
+            if not isinstance(value, list):
+                raise ScenarioError(f"{name} must be a list of mappings, got {value!r}")
+            for i, item in enumerate(value):
+                check_yaml_fields(item, entry, f"{name}[{i}]")
         if _schema_fields(kind) is not None:
             sub = None
             if leaf is not None and leaf.fields:

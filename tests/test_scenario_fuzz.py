@@ -8,6 +8,7 @@ Which values are invalid is decided here, from the declared Range alone (an orac
 independently of the walker in controllers/checks.py)."""
 
 import math
+import re
 import typing
 
 import pytest
@@ -15,7 +16,7 @@ from cli_runner import cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mobile_osf.controllers.checks import Range, walk_fields
+from mobile_osf.controllers.checks import Range, entry_class, walk_fields
 from mobile_osf.diagrams.run import build_scenario, parse_override, scenario_names
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError, load_scenario, validate_scenario
 
@@ -23,10 +24,31 @@ LEAVES = list(walk_fields(Scenario))
 FLOAT_VALUES = [math.nan, math.inf, -math.inf, -1.0, 0.0, 1e308, -1e308]
 
 
+# A part of a dotted name that indexes a list of dataclasses: ``events[0]``.
+_INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
+def _step(owner: object, part: str, *, grow: bool) -> object:
+    """``owner.part``; for ``events[i]`` the list's entry i, a default entry (appended to
+    the list if ``grow``) where the list is shorter (the default scenario has no faults)."""
+    match = _INDEXED.match(part)
+    if match is None:
+        return getattr(owner, part)
+    entries, index = getattr(owner, match[1]), int(match[2])
+    cls = entry_class(typing.get_type_hints(type(owner))[match[1]])
+    if index < len(entries):
+        return entries[index]
+    if not grow:
+        return cls()
+    while len(entries) <= index:
+        entries.append(cls())
+    return entries[index]
+
+
 def _value(scenario: Scenario, name: str) -> object:
     value = scenario
     for part in name.split("."):
-        value = getattr(value, part)
+        value = _step(value, part, grow=False)
     return value
 
 
@@ -104,7 +126,7 @@ def _set(scenario: Scenario, name: str, value: object) -> None:
     *parents, last = name.split(".")
     owner = scenario
     for part in parents:
-        owner = getattr(owner, part)
+        owner = _step(owner, part, grow=True)
     setattr(owner, last, value)
 
 
@@ -207,8 +229,19 @@ def test_an_invalid_value_in_yaml_is_refused_naming_the_field(name, kind, spec):
     assert texts, name
     for text in texts:
         with pytest.raises(ScenarioError) as error:
-            load_scenario(data=parse_override(f"{name}={text}"))
+            load_scenario(data=_override(name, text))
         _assert_names(str(error.value), name, kind, spec)
+
+
+def _override(name: str, text: str) -> str:
+    """The YAML of ``--set name=text``; a field of a list's first entry,
+    ``faults.events[0].start_s``, as the list of that one entry, ``faults.events=[{start_s:
+    text}]`` (a --set replaces a list whole)."""
+    if "[0]." not in name:
+        return parse_override(f"{name}={text}")
+    listed, field = name.split("[0].", 1)
+    assert "." not in field, name
+    return parse_override(f"{listed}=[{{{field}: {text}}}]")
 
 
 NUMERIC = [(name, kind, spec) for name, kind, spec in LEAVES if kind in (float, int)]
