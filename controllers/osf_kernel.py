@@ -741,7 +741,9 @@ def tick(
                 F_desired[r] = s
         else:
             # Approach: force axes track a bounded speed along the desired force; moment
-            # axes hold the reference orientation.
+            # axes hold the reference orientation before first contact, and after a lost
+            # contact (ramp_start > 0) only damp their rotation (no snap back).
+            held = ramp_start > 0.0
             for i in range(6):
                 v_approach = 0.0
                 if i >= 3:
@@ -753,7 +755,10 @@ def tick(
             for i in range(6):
                 s = 0.0
                 for k in range(6):
-                    s += R6[k, i] * F_motion[k]
+                    m = F_motion[k]
+                    if held and k < 3:
+                        m += kp * e_R[k]
+                    s += R6[k, i] * m
                 F_force_F[i] += s if (force_axes[i] and not translational[i]) else 0.0
         for r in range(6):
             s = 0.0

@@ -629,7 +629,10 @@ class OsfTorqueController(LeafSystem):
                 F_desired = Omegabar @ (R6_WF @ wrench_d_F)
             else:
                 # Approach: force axes track a bounded speed along the desired force; moment
-                # axes hold the reference orientation, all an unknown surface allows.
+                # axes hold the reference orientation before first contact (all an unknown
+                # surface allows). After a lost contact (ramp_start > 0: contact was made)
+                # they only damp their rotation: the pad keeps the surface's tilt instead
+                # of snapping back to the reference at the full motion stiffness.
                 v_approach_F = np.zeros(6)
                 v_approach_F[3:] = g.approach_speed_mps * np.sign(wrench_d_F[3:])
                 rot_axes = force_axes & ~translational
@@ -637,7 +640,11 @@ class OsfTorqueController(LeafSystem):
                 if g.approach_accel_mps2 > 0:
                     a_approach = np.clip(a_approach, -g.approach_accel_mps2, g.approach_accel_mps2)
                 F_force_F = np.where(translational, a_approach, 0.0)
-                F_force_F += np.where(rot_axes, R6_WF.T @ F_motion, 0.0)
+                hold = F_motion
+                if ramp_start > 0.0:
+                    hold = F_motion.copy()
+                    hold[:3] += g.kp * e_R
+                F_force_F += np.where(rot_axes, R6_WF.T @ hold, 0.0)
                 F_force = R6_WF @ F_force_F
 
         mu = osf.operational_bias(terms.Jbar, b[j], terms.Lambda, Jdot_v)

@@ -328,26 +328,24 @@ def test_planned_lift_off_and_reapproach_on_the_table():
 
 
 def test_planned_lift_off_while_polishing_survives_and_recovers():
-    """The same on the canopy: survived, bounded (see the xfail below), and within +-2 N
-    0.4 s after the lift's end."""
+    """The same on the canopy: survived, bounded, no torque over a limit, and within +-2 N
+    1.2 s after the lift's end (the pad backs away at approach_speed_mps while lifted and
+    comes back at it: 1.06 s measured)."""
     result = _case("polish_lift")
     (event,) = _survived(result)["events"]
-    assert event["force_error_true_max_N"] <= 70.0
-    assert event["force_recovery_s"] is not None and event["force_recovery_s"] <= 0.4
+    assert event["force_error_true_max_N"] <= 20.0
+    assert event["force_recovery_s"] is not None and event["force_recovery_s"] <= 1.2
+    assert max(result.metrics["torque_peak_fraction"]) < 1.0
     # 10 N: the pad is still off the surface as the window ends.
     assert event["force_error_true_max_after_N"] <= 15.0
     assert event["motion_error_true_max_m"] <= MOTION_BOUND_M
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limitation: when contact is lost while polishing, the moment axes snap "
-    "from the surface's tilt (0.18 rad here) back to the reference orientation at the full "
-    "motion stiffness: joints 2, 3 and 5 saturate (commands up to 4.3x a limit) and the "
-    "contact flag comes back three times during the lift: once a real impact (48 N exact), "
-    "twice the sensor reading the tool's own inertia in free air",
-)
 def test_lift_off_while_polishing_does_not_throw_the_pad_back():
+    """Out of contact after a lost contact the moment axes keep the surface's tilt (they
+    used to snap back to the reference orientation at the full motion stiffness: joints 2,
+    3 and 5 saturated, the pad was thrown onto the canopy at 48 N and the contact flag came
+    back three times): made, lost, made again, and nothing touches while lifted."""
     result = _case("polish_lift")
     assert len(_contact_changes(result)) == 3
     lifted = _window(result, 3.05, 3.5)

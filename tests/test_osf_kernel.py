@@ -132,7 +132,9 @@ def _draw(rng, model, effort):
             float(rng.random() < 0.5),
             rng.choice([0.0, 0.002, 0.01]),
             rng.choice([0.0, 0.03, 0.08, 1.0]),
-            rng.choice([0.2, 0.6, 1.0]),
+            # 0: before first contact (the approach holds the reference orientation);
+            # > 0: contact was made (after a loss the moment axes only damp).
+            rng.choice([0.0, 0.2, 0.6, 1.0], p=[0.4, 0.2, 0.2, 0.2]),
         ]
     )
     # The torque applied now: near the command (no limit) or far from it (rate-limited).
@@ -205,6 +207,8 @@ SEEN = (
     "surface_ff",
     "posture",
     "no_posture",
+    "approach_first",
+    "approach_after_loss",
 )
 
 
@@ -237,6 +241,9 @@ def test_compiled_tick_matches_the_numpy_reference(model, gains, compensation, b
         seen["joint_ff"] |= diag[d("joint_ff_Nm")] > 0
         seen["surface_ff"] |= diag[d("surface_ff_N")] > 0
         seen["posture" if case[6] is not None else "no_posture"] = True
+        mask = case[2][TaskReference.slices()["motion_mask_F"]]
+        if diag[d("in_contact")] == 0 and (mask[:3] < 0.5).any() and (mask[3:] < 0.5).any():
+            seen["approach_first" if case[4][3] == 0 else "approach_after_loss"] = True
     expected = set(SEEN)
     if not comp.joint:
         expected.discard("joint_ff")

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 
 from mobile_osf.controllers import osf
@@ -644,3 +645,38 @@ def test_integral_is_not_held_when_its_growth_relieves_the_saturation(model):
     assert diag[diagnostics_index("sat1") : diagnostics_index("sat6") + 1].sum() > 0
     assert diag[diagnostics_index("int_held_fz")] == 0
     assert dut.force_integral(ctx)[5] == pytest.approx(-2.0 + 2.0 * gains.period_s)
+
+
+def test_after_a_lost_contact_the_moment_axes_keep_their_tilt(model):
+    """Out of contact with moment axes (polishing's mask) and the pad tilted 0.18 rad from
+    the reference at rest: before first contact the approach turns it back to the reference
+    (the orientation PD on the moment axes); after a lost contact (contact made once:
+    contact state's ramp_start > 0) there is no orientation stiffness there, so the
+    commands differ by exactly that PD's torque, J^T Lambda [kp e_R on the moment axes]."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    p, R = _tool_pose(model, q)
+    tilt = RotationMatrix.MakeXRotation(0.18).matrix()
+    ref = TaskReferenceValue(
+        p_WD=p, R_WD=R @ tilt, V_WD=np.zeros(6), A_WD=np.zeros(6),
+        position_mask_W=np.array([1, 1, 0.0]), wrench_d_F=np.array([0, 0, 0, 0, 0, 10.0]),
+        motion_mask_F=np.array([0, 0, 1, 1, 1, 0.0]), task_frame_is_tool=False,
+    )  # fmt: skip
+    gains = _law_gains()
+    first, ctx_first = _dut(model, gains)
+    lost, ctx_lost = _dut(model, gains)
+    for dut, ctx in ((first, ctx_first), (lost, ctx_lost)):
+        _fix(dut, ctx, x, ref)
+    ctx_lost.SetDiscreteState(lost._contact_index, np.array([0.0, 0.0, 0.0, 1.0]))
+    _, gamma_first, diag_first = _tick(first, ctx_first)
+    _, gamma_lost, diag_lost = _tick(lost, ctx_lost)
+    assert diag_first[diagnostics_index("in_contact")] == 0
+    assert diag_lost[diagnostics_index("in_contact")] == 0
+    M, J, _, _, _ = _dynamics(model, x)
+    terms = osf.osf_terms(M, J, eig_floor=gains.eig_floor, length_m=gains.task_length_m)
+    e_R = osf.orientation_error(R, R @ tilt)
+    assert np.linalg.norm(e_R) == pytest.approx(0.18, rel=1e-6)
+    stiffness = np.zeros(6)
+    stiffness[:2] = -gains.kp * e_R[:2]  # the moment axes (world x, y here)
+    F_first, F_lost = (terms.Jbar.T @ g for g in (gamma_first, gamma_lost))
+    np.testing.assert_allclose(F_first - F_lost, terms.Lambda @ stiffness, atol=1e-6)
