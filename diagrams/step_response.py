@@ -44,6 +44,25 @@ def one_step_response(
     return overshoot, float(t[first_inside] - t[k])
 
 
+def counted_steps(
+    t: np.ndarray, switches: np.ndarray, t_start: float, half_period_s: float
+) -> list[tuple[int, int]]:
+    """The (switch, window end) sample pairs of the steps the metrics count: from
+    ``t_start`` on (and not at sample 0), each window running to the next switch or the
+    run's end; a window the run's end cuts before a full ``half_period_s`` is left out
+    (within a sample of it counts as full)."""
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    ends = np.append(switches, t.size)[1:].astype(int)
+    steps = []
+    for k, end in zip(switches, ends, strict=True):
+        if t[k] < t_start or k == 0:
+            continue
+        if end == t.size and t[-1] - t[k] < half_period_s - 1.5 * dt:
+            continue
+        steps.append((int(k), int(end)))
+    return steps
+
+
 def step_response_metrics(
     t: np.ndarray,
     desired: np.ndarray,
@@ -69,15 +88,8 @@ def step_response_metrics(
     a result, not missing data. A window cut by the run's end before a full
     ``half_period_s`` is skipped (the response was not seen through); (None, None) when no
     step is left: a constant setpoint, or none after ``t_start``."""
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    ends = np.append(switches, t.size)[1:].astype(int)
     overshoot, settle, counted = 0.0, 0.0, 0
-    for k, end in zip(switches, ends, strict=True):
-        if t[k] < t_start or k == 0:
-            continue
-        # Within a sample of the next switch counts as the full half-period.
-        if end == t.size and t[-1] - t[k] < half_period_s - 1.5 * dt:
-            continue
+    for k, end in counted_steps(t, switches, t_start, half_period_s):
         step_overshoot, step_settle = one_step_response(
             t, desired, force, k, end,
             band_fraction=band_fraction, overshoot_window_s=overshoot_window_s,
@@ -102,8 +114,8 @@ def mean_step_settle_s(
 ) -> float | None:
     """Settling time, s, of the mean step response, the worse of the rising and the falling
     steps: each step's response over its window, normalised to go from 0 (the old
-    setpoint) to 1 (the new), averaged over the steps of one direction that
-    :func:`step_response_metrics` counts; then the first sample after which that mean stays
+    setpoint) to 1 (the new), averaged over the steps of one direction
+    (:func:`counted_steps`); then the first sample after which that mean stays
     within ``band_fraction`` of 1 to the shortest window's end. None when either direction's
     mean never settles, or there is no step.
 
@@ -113,13 +125,8 @@ def mean_step_settle_s(
     reaches the band never settles by it). Rising and falling steps are averaged apart, so
     an offset or an asymmetry between them (which would cancel in a common mean) shows."""
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    ends = np.append(switches, t.size)[1:].astype(int)
     by_direction: dict[bool, list[np.ndarray]] = {True: [], False: []}
-    for k, end in zip(switches, ends, strict=True):
-        if t[k] < t_start or k == 0:
-            continue
-        if end == t.size and t[-1] - t[k] < half_period_s - 1.5 * dt:
-            continue
+    for k, end in counted_steps(t, switches, t_start, half_period_s):
         new, old = desired[end - 1], desired[k - 1]
         if new == old:
             continue
