@@ -578,6 +578,11 @@ def force_loop(
             raise ScenarioError(f"scenario {name!r} has no force-controlled axis")
         _check_out_folder(out_dir)
     _warn(scenario)
+    steps = ["measuring the contact (a 5 s simulation)"] if probe else []
+    steps.append(f"the model and the tuner's search for {', '.join(profiles)}")
+    if validate:
+        steps.append("simulating the steps (about 20 s per profile)")
+    print(f"{name}: {'; then '.join(steps)}: about a minute ...", flush=True)
     data = fl.analyse(
         name,
         overrides=list(overrides),
