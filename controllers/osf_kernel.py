@@ -692,10 +692,16 @@ def tick(
             error_F[i] = wrench_F[i] - wrench_d_F[i] if force_axes[i] else 0.0
         if any_translational:
             s = 0.0
+            sd = 0.0
+            sp = 0.0
             for i in range(3, 6):
                 if translational[i]:
                     s += wrench_F[i] * wrench_F[i]
-            contact_force = math.sqrt(s)
+                    sd += wrench_d_F[i] * wrench_d_F[i]
+                    sp += wrench_F[i] * wrench_d_F[i]
+            # The force along the desired one (a pull, or the tool's inertia read as one,
+            # is no contact); its magnitude when no force is desired.
+            contact_force = sp / math.sqrt(sd) if sd > 1e-18 else math.sqrt(s)
             if contact_state[0] > 0.5:
                 in_contact = contact_force >= p[_OFF]
             else:

@@ -53,9 +53,10 @@ class OsfGains(Config, prefix="gains"):
     # [0, 1e3]).
     force_integral_limit: float = rng(2.0, low=0, high=1e4, unit="N s")
     moment_integral_limit: float = rng(0.2, low=0, high=1e3, unit="N m s")
-    # Contact is made above contact_on_N and lost below contact_off_N along the
-    # force-controlled translational axes (hysteresis), N, each in [0, 1e3] (past what
-    # the PUMA can push), off <= on.
+    # Contact is made above contact_on_N and lost below contact_off_N (hysteresis), N,
+    # each in [0, 1e3] (past what the PUMA can push), off <= on, for the measured force on
+    # the force-controlled translational axes taken along the desired force (a pull is no
+    # contact; its magnitude when no force is desired).
     contact_on_N: float = rng(2.0, low=0, high=1e3, unit="N")
     contact_off_N: float = rng(0.5, low=0, high=1e3, unit="N")
     # Out of contact the force axes approach along the desired force at this speed, m/s,
@@ -590,7 +591,14 @@ class OsfTorqueController(LeafSystem):
             error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
             if translational.any():
                 f = wrench_F[translational]
-                contact_force = math.sqrt(float(f @ f))
+                f_d = wrench_d_F[translational]
+                # The force along the desired one (a pull, or the tool's inertia read as
+                # one, is no contact); its magnitude when no force is desired.
+                f_d_norm2 = float(f_d @ f_d)
+                if f_d_norm2 > 1e-18:
+                    contact_force = float(f @ f_d) / math.sqrt(f_d_norm2)
+                else:
+                    contact_force = math.sqrt(float(f @ f))
                 if contact_state[0] > 0.5:
                     in_contact = contact_force >= g.contact_off_N
                 else:

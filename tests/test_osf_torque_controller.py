@@ -680,3 +680,23 @@ def test_after_a_lost_contact_the_moment_axes_keep_their_tilt(model):
     stiffness[:2] = -gains.kp * e_R[:2]  # the moment axes (world x, y here)
     F_first, F_lost = (terms.Jbar.T @ g for g in (gamma_first, gamma_lost))
     np.testing.assert_allclose(F_first - F_lost, terms.Lambda @ stiffness, atol=1e-6)
+
+
+def test_a_force_against_the_desired_one_is_no_contact(model):
+    """Contact is the force along the desired force: 5 N the other way (a pull, or the
+    tool's inertia read as one) does not make contact, 5 N along it does; and once in
+    contact a reversal to -5 N loses it."""
+    q = np.array(Scenario().q0)
+    ref = _force_task(model, q)  # 10 N along world z
+    x = np.concatenate([q, np.zeros(N)])
+    gains = _law_gains()
+    assert gains.contact_on_N < 5.0
+    index = diagnostics_index("in_contact")
+    for fz, expected in ((-5.0, 0.0), (5.0, 1.0)):
+        dut, ctx = _dut(model, gains)
+        _fix(dut, ctx, x, ref, wrench=np.array([0, 0, 0, 0, 0, fz]))
+        assert _tick(dut, ctx)[2][index] == expected, fz
+    dut, ctx = _dut(model, gains)
+    dut.set_in_contact(ctx, 1.0)
+    _fix(dut, ctx, x, ref, wrench=np.array([0, 0, 0, 0, 0, -5.0]))
+    assert _tick(dut, ctx)[2][index] == 0.0
