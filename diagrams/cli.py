@@ -229,6 +229,27 @@ def print_summary(result: RunResult) -> None:
     width = max(len(label) for label, _ in rows)
     for label, text in rows:
         print(f"  {label:<{width}}  {text}")
+    faults = metrics.get("faults")
+    if faults:
+        print(
+            f"  faults: watchdog trips {faults['watchdog_trips']}, commands lost "
+            f"{faults['command_messages_lost']}, messages dropped {faults['messages_dropped']}"
+        )
+        for event in faults["events"]:
+            parts = [f"{event['kind']} {event['start_s']:g}-{event['end_s']:g} s"]
+            for what, unit in (("force", "N"), ("motion", "m")):
+                during = event.get(f"{what}_error_true_max_{unit}")
+                if during is None:
+                    continue
+                recovery = event.get(f"{what}_recovery_s")
+                if recovery is None:
+                    back = "not back within its bound"
+                elif recovery == 0:
+                    back = "within its bound after it"
+                else:
+                    back = f"back within its bound in {recovery:.3g} s"
+                parts.append(f"true {what} error max {during:.3g} {unit} during it, {back}")
+            print("    " + "; ".join(parts))
 
 
 def run_command(

@@ -469,3 +469,16 @@ def test_link_stall_and_command_loss_trip_the_watchdog_once():
 
 def test_defaults_have_no_faults():
     assert FaultsConfig().events == []
+
+
+def test_the_run_summary_prints_the_faults(tmp_path, capsys):
+    """`mobile-osf run` with faults prints their totals and one line per event (the
+    numbers are metrics.json's `faults`)."""
+    from mobile_osf.diagrams.cli import main
+
+    events = "faults.events=[{kind: command_loss, start_s: 1.0, duration_s: 0.8}]"
+    args = ["run", "free_motion_high", "--duration", "2.5", "--quiet", "--no-figure"]
+    assert main([*args, "--out", str(tmp_path), "--set", events]) == 0
+    out = capsys.readouterr().out
+    assert "faults: watchdog trips 1, commands lost" in out
+    assert "command_loss 1-1.8 s; true motion error max" in out
