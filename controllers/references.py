@@ -288,11 +288,7 @@ class TaskReferenceSource(LeafSystem):
                 a_WD += dds * f + 2.0 * ds * df + s * ddf
         psi = dpsi = ddpsi = 0.0
         if tau > 0.0 and c.yaw_amplitude_rad != 0.0:
-            angle = self._yaw_omega * tau
-            g = c.yaw_amplitude_rad * math.sin(angle)
-            dg = c.yaw_amplitude_rad * self._yaw_omega * math.cos(angle)
-            ddg = -(self._yaw_omega**2) * g
-            psi, dpsi, ddpsi = s * g, ds * g + s * dg, dds * g + 2.0 * ds * dg + s * ddg
+            psi, dpsi, ddpsi = self._yaw(tau, s, ds, dds)
         Rz = _rz(math.cos(psi), math.sin(psi))
         # The rotation axis (nominal tool Z) is fixed in world, so w = z0 dpsi exactly.
         V_WD = np.concatenate([self._z0_W * dpsi, v_WD])
@@ -310,6 +306,16 @@ class TaskReferenceSource(LeafSystem):
             motion_mask_F=self._motion_mask_F,
             task_frame_is_tool=c.task_frame_is_tool,
         )
+
+    def _yaw(self, tau: float, s: float, ds: float, dds: float) -> tuple[float, float, float]:
+        """(psi, dpsi/dt, d2psi/dt2) of the yaw sinusoid ``tau`` after start, times the ramp
+        ``s`` (with its derivatives ``ds``, ``dds``: the product rule)."""
+        c = self._config
+        angle = self._yaw_omega * tau
+        g = c.yaw_amplitude_rad * math.sin(angle)
+        dg = c.yaw_amplitude_rad * self._yaw_omega * math.cos(angle)
+        ddg = -(self._yaw_omega**2) * g
+        return s * g, ds * g + s * dg, dds * g + 2.0 * ds * dg + s * ddg
 
     def _setpoint(self, t: float, tau: float) -> float:
         """The force setpoint at time ``t`` (``tau`` after start_s): an injected window's
@@ -352,11 +358,7 @@ class TaskReferenceSource(LeafSystem):
         dpsi = ddpsi = 0.0
         R = self._R_still_l
         if tau > 0.0 and c.yaw_amplitude_rad != 0.0:
-            angle = self._yaw_omega * tau
-            g = c.yaw_amplitude_rad * math.sin(angle)
-            dg = c.yaw_amplitude_rad * self._yaw_omega * math.cos(angle)
-            ddg = -(self._yaw_omega**2) * g
-            psi, dpsi, ddpsi = s * g, ds * g + s * dg, dds * g + 2.0 * ds * dg + s * ddg
+            psi, dpsi, ddpsi = self._yaw(tau, s, ds, dds)
             R = (self._R0 @ _rz(math.cos(psi), math.sin(psi))).reshape(9).tolist()
         z0, z1, z2 = self._z0_l
         tail = self._tail_high
