@@ -246,6 +246,16 @@ def inputs_finite(x, wrench, ref):
 
 
 @_jit
+def _matvec6(A, x, out):
+    """out = A x for a 6 x 6 A (summed in column order, as every product here)."""
+    for r in range(6):
+        s = 0.0
+        for k in range(6):
+            s += A[r, k] * x[k]
+        out[r] = s
+
+
+@_jit
 def _orientation_error(R_WA, R_WD, out):
     """osf.orientation_error(R_WA, R_WD) into out[0:3] (Shepperd's method)."""
     r = np.empty((3, 3))
@@ -735,16 +745,8 @@ def tick(
                 value -= p[_KV_W + i] * V_F[i]
                 F_force_F[i] = value if force_axes[i] else 0.0
             R6_wd = np.empty(6)
-            for r in range(6):
-                s = 0.0
-                for k in range(6):
-                    s += R6[r, k] * wrench_d_F[k]
-                R6_wd[r] = s
-            for r in range(6):
-                s = 0.0
-                for k in range(6):
-                    s += Omegabar[r, k] * R6_wd[k]
-                F_desired[r] = s
+            _matvec6(R6, wrench_d_F, R6_wd)
+            _matvec6(Omegabar, R6_wd, F_desired)
         else:
             # Approach: force axes track a bounded speed along the desired force; moment
             # axes hold the reference orientation before first contact, and after a lost
@@ -766,11 +768,7 @@ def tick(
                         m += kp * e_R[k]
                     s += R6[k, i] * m
                 F_force_F[i] += s if (force_axes[i] and not translational[i]) else 0.0
-        for r in range(6):
-            s = 0.0
-            for k in range(6):
-                s += R6[r, k] * F_force_F[k]
-            F_force[r] = s
+        _matvec6(R6, F_force_F, F_force)
 
     # mu = Jbar^T b - Lambda Jdot_v, p = Jbar^T g (osf.operational_bias, _gravity).
     mu = np.empty(6)
@@ -788,11 +786,7 @@ def tick(
         pg[r] = sg
     # The motion part of F*, bounded per block; the force axes' part added after.
     F_star = np.empty(6)
-    for r in range(6):
-        s = 0.0
-        for k in range(6):
-            s += Omega[r, k] * F_motion[k]
-        F_star[r] = s
+    _matvec6(Omega, F_motion, F_star)
     accel_clipped = False
     for blk in range(2):
         o = 3 * blk
@@ -806,11 +800,9 @@ def tick(
     for r in range(6):
         F_star[r] = F_star[r] + F_force[r]
     F = np.empty(6)
+    _matvec6(Lam, F_star, F)
     for r in range(6):
-        s = 0.0
-        for k in range(6):
-            s += Lam[r, k] * F_star[k]
-        F[r] = s + mu[r] + pg[r] + F_desired[r]
+        F[r] = F[r] + mu[r] + pg[r] + F_desired[r]
     surface_ff = 0.0
     if p[_SURFACE_FF] > 0.5 and in_contact and any_translational:
         # Pad-surface friction along the desired tangential velocity, mu_hat |F_n|.
