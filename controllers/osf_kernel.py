@@ -711,17 +711,13 @@ def tick(
                     sp += wrench_F[i] * wrench_d_F[i]
             # The force along the desired one (a pull, or the tool's inertia read as one,
             # is no contact); its magnitude when no force is desired.
-            contact_force = sp / math.sqrt(sd) if sd > 1e-18 else math.sqrt(s)
+            f_d_norm = math.sqrt(sd)
+            contact_force = sp / f_d_norm if f_d_norm > 1e-9 else math.sqrt(s)
             if contact_state[0] > 0.5:
                 in_contact = contact_force >= p[_OFF]
             else:
                 above_s = contact_state[1] + period if contact_force >= p[_ON] else 0.0
                 in_contact = contact_force >= p[_ON] and (above_s - period >= p[_DEBOUNCE] - 1e-12)
-            s = 0.0
-            for i in range(3, 6):
-                if translational[i]:
-                    s += wrench_d_F[i] * wrench_d_F[i]
-            f_d_norm = math.sqrt(s)
             if in_contact and contact_state[0] < 0.5:
                 ramp_start = min(1.0, max(p[_ON], contact_force) / max(f_d_norm, 1e-9))
             if in_contact and p[_RAMP] > 0 and ramp_start < 1.0:

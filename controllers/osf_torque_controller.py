@@ -594,9 +594,9 @@ class OsfTorqueController(LeafSystem):
                 f_d = wrench_d_F[translational]
                 # The force along the desired one (a pull, or the tool's inertia read as
                 # one, is no contact); its magnitude when no force is desired.
-                f_d_norm2 = float(f_d @ f_d)
-                if f_d_norm2 > 1e-18:
-                    contact_force = float(f @ f_d) / math.sqrt(f_d_norm2)
+                f_d_norm = math.sqrt(float(f_d @ f_d))
+                if f_d_norm > 1e-9:
+                    contact_force = float(f @ f_d) / f_d_norm
                 else:
                     contact_force = math.sqrt(float(f @ f))
                 if contact_state[0] > 0.5:
@@ -613,8 +613,6 @@ class OsfTorqueController(LeafSystem):
                 # was made (at least contact_on_N) to its value over force_ramp_s
                 # (smoothstep), instead of a step of F_d at first touch. Starting at the
                 # measured force, not below it, keeps the ramp from pulling the pad off.
-                f_d = wrench_d_F[3:][translational[3:]]
-                f_d_norm = math.sqrt(float(f_d @ f_d))
                 if in_contact and contact_state[0] < 0.5:
                     ramp_start = min(1.0, max(g.contact_on_N, contact_force) / max(f_d_norm, 1e-9))
                 if in_contact and g.force_ramp_s > 0 and ramp_start < 1.0:
