@@ -398,9 +398,10 @@ class PostureConfig(Config, prefix="posture"):
     - ``hold``: ``[k_base, k_base, k_theta, k_arm x 6]`` about the fixed ``q_d``.
     - ``ellipse``: as ``hold``, with ``q_d[0:2]`` moving along an ellipse that starts at
       ``q_d[0:2]`` (SPEC section 4: 40 cm along X, 14 cm along Y).
-    - ``facing``: ``k_facing`` on ``q[3]`` (PUMA joint 1) and ``k_arm`` on ``q[4:9]``, the
-      base free: the base turns and drives to keep facing the tool. The paper's eq. 9,
-      ``V = k_d (q4 - 0)^2``, is ``k_facing = 2 k_d`` with ``q_d[3] = 0``.
+    - ``facing``: ``k_facing`` on ``q[3]`` (PUMA joint 1), ``k_arm`` on ``q[4:9]`` and
+      ``k_anchor`` on the base's x, y: the base turns and drives to keep facing the tool.
+      The paper's eq. 9, ``V = k_d (q4 - 0)^2``, is ``k_facing = 2 k_d`` with
+      ``q_d[3] = 0`` and ``k_anchor = 0`` (the base free).
     - ``ellipse_facing``: both: ``k_base`` on x, y along the ellipse (a back-and-forth line
       with ``ellipse_minor_m = 0``) and ``k_facing`` on ``q[3]``, the base's yaw left to the
       facing term. It carries the arm along a long surface while the base faces the tool.
@@ -422,6 +423,13 @@ class PostureConfig(Config, prefix="posture"):
     k_theta: float = rng(0.0, **_WEIGHT)
     # Weight on q[3] (facing), 1/s, in [0, 1e3].
     k_facing: float = rng(1.0, **_WEIGHT)
+    # Weight on base x and y about q_d in facing mode, 1/s, in [0, 1e3] (0: the base free,
+    # as in the paper). Facing fixes only one of the null space's three directions; with
+    # nothing on the other two the base wanders (polish_moving, k_anchor 0: 8 cm in 75 s,
+    # until joint 5 reaches its stop). A weak anchor, well below the stroke's frequencies,
+    # holds it: the heavy base takes almost all of a base-joint term through N, unlike an
+    # arm-joint one.
+    k_anchor: float = rng(0.0, **_WEIGHT)
     # Weight on the arm joints not named above, 1/s, in [0, 1e3].
     k_arm: float = rng(0.0, **_WEIGHT)
     # Full length of the ellipse's axis along world X, m, in [0, 100].
@@ -449,6 +457,7 @@ def posture_weights(config: PostureConfig) -> np.ndarray:
         k[2] = config.k_theta
         k[_FIRST_ARM_JOINT:] = config.k_arm
     elif config.mode == "facing":
+        k[0:2] = config.k_anchor
         k[_FIRST_ARM_JOINT] = config.k_facing
         k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
     elif config.mode == "ellipse_facing":

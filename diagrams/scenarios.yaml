@@ -221,9 +221,13 @@ polish_moving:
     # little of the null-space velocity: at k_facing 1/s it moves about 1.4 cm and +-2 deg
     # (paper hardware, 2026-12-15, default force gains), invisible in a replay; at 5 it
     # turns +-6 deg and moves 3 cm for a force error maximum 1.93 N against 1.78 N (10:
-    # 2.05 N, 20: 2.37 N).
+    # 2.05 N, 20: 2.37 N). Ours, not the paper's: a weak anchor on the base's x, y
+    # (k_anchor 0.1/s, a 10 s time constant, slower than every stroke). Without it the base
+    # wanders about 1 mm/s until joint 5 reaches its stop at 79 s and the arm flips
+    # (README, "Faults"); with it the base stays within 1.5 cm over 100 s.
     mode: facing
     k_facing: 5.0
+    k_anchor: 0.1
   metrics:
     settle_s: 1.0
     switch_settle_s: 0.5

@@ -130,6 +130,8 @@ def soak(
     first_contact_s = None
     nonfinite = []
     rss_first = None
+    base_start = None
+    base_wander = []  # (chunk end, s; max distance of the base's x, y from its start, m)
     start = time.perf_counter()
     t = 0.0
     while t < scenario.duration_s - 1e-9 and not stopped:
@@ -140,6 +142,11 @@ def soak(
         if not np.all(np.isfinite(data)):
             bad = [key for key, r in rows.items() if not np.all(np.isfinite(data[r]))]
             nonfinite.append({"until_s": t, "signals": bad})
+        base_xy = data[rows["state"]][0:2]
+        if base_start is None:
+            base_start = base_xy[:, 0].copy()
+        wander = np.linalg.norm(base_xy - base_start[:, None], axis=0)
+        base_wander.append((t, float(wander.max()) if wander.size else 0.0))
         diag = data[rows["osf_diagnostics"]]
         contact = diag[i_contact] > 0.5
         if first_contact_s is None and contact.any():
@@ -190,6 +197,10 @@ def soak(
         "force_error_true": compare(true_windows),
         "force_error_measured": compare(measured_windows),
         "nonfinite": nonfinite,
+        # How far the base strayed from where it started (nothing holds it but the
+        # posture): the most over the run, and the most within each chunk.
+        "base_wander_max_m": max((w for _, w in base_wander), default=0.0),
+        "base_wander_m": [{"until_s": until, "max_m": w} for until, w in base_wander],
         "rss_mib_start": rss_first,
         "rss_mib_end": rss_end,
         "wall_s": wall,
@@ -237,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
     print(_line("force error (true)", result["force_error_true"]))
     print(_line("force error (measured)", result["force_error_measured"]))
     print(f"non-finite values: {'none' if not result['nonfinite'] else result['nonfinite']}")
+    wander = result["base_wander_m"]
+    last = f" ({wander[-1]['max_m'] * 100:.1f} cm in the last chunk)" if wander else ""
+    print(f"base wander: at most {result['base_wander_max_m'] * 100:.1f} cm from its start{last}")
     print(f"RSS: {result['rss_mib_start']:.1f} MiB after the first chunk, "
           f"{result['rss_mib_end']:.1f} MiB at the end")  # fmt: skip
     over = [w for w in result["force_error_true"]["windows"] if w["max_N"] > args.bound]

@@ -212,12 +212,14 @@ def test_ellipse_starts_at_rest_at_q_d():
         ("none", [0, 0, 0, 0, 0, 0, 0, 0, 0]),
         ("hold", [2, 2, 0.5, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]),
         ("ellipse", [2, 2, 0.5, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]),
-        ("facing", [0, 0, 0, 1, 0.1, 0.1, 0.1, 0.1, 0.1]),
+        ("facing", [0.05, 0.05, 0, 1, 0.1, 0.1, 0.1, 0.1, 0.1]),
         ("ellipse_facing", [2, 2, 0, 1, 0.1, 0.1, 0.1, 0.1, 0.1]),
     ],
 )
 def test_posture_weights_by_mode(mode, expected_k):
-    config = PostureConfig(mode=mode, q_d=Q_D, k_base=2.0, k_theta=0.5, k_facing=1.0, k_arm=0.1)
+    config = PostureConfig(
+        mode=mode, q_d=Q_D, k_base=2.0, k_theta=0.5, k_facing=1.0, k_arm=0.1, k_anchor=0.05
+    )
     value = posture_at(PostureReferenceSource(config), 5.0)
     assert_array_equal(value["k"], expected_k)
     if mode in ("ellipse", "ellipse_facing"):

@@ -20,6 +20,9 @@ def test_short_soak_has_no_drift_no_nan_and_flat_memory():
     assert all(window["max_N"] <= 2.0 for window in true["windows"])
     assert true["drift"]["rms_N"] <= 0.1
     assert abs(true["drift"]["mean_N"]) <= 0.1
+    # The base stays put: the facing posture's anchor holds its x, y (without it the base
+    # is 4.6 cm away by 30 s, and still going).
+    assert result["base_wander_max_m"] <= 0.04
     measured = result["force_error_measured"]
     assert measured["drift"]["rms_N"] <= 0.1
     # Flat memory: the log is cleared after every chunk (a 30 s log would be ~45 MB).
