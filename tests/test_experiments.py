@@ -92,7 +92,9 @@ def test_the_scenarios_are_the_papers_six_then_ours():
 def test_polish_moving_is_polish_stationary_with_the_base_free():
     """polish_moving is the paper's: polish_stationary's task, start and duration, the base
     free (move_base) and moved only by the law, under the facing posture (weight on PUMA
-    joint 1 alone, none on the base's x, y, theta). The scripted 1 m sweep is polish_sweep."""
+    joint 1, none on the base's theta, and on its x, y only the weak anchor, ten times
+    slower than the facing term and than any stroke). The scripted 1 m sweep is
+    polish_sweep."""
     from dataclasses import asdict
 
     from mobile_osf.controllers.references import posture_weights
@@ -105,7 +107,10 @@ def test_polish_moving_is_polish_stationary_with_the_base_free():
     assert moving.move_base and not still.move_base
     assert moving.posture.mode == "facing" and moving.posture_from_q0
     k = posture_weights(moving.posture)
-    assert k[3] > 0.0 and np.all(k[:3] == 0.0), k
+    assert k[3] > 0.0 and k[2] == 0.0, k
+    assert np.all(k[:2] == 0.1) and k[3] >= 10 * k[0], k
+    stroke_periods = [moving.task.sine_period_s, moving.task.sine2_period_s]
+    assert 1.0 / k[0] > max(stroke_periods), k
     sweep = build_scenario("polish_sweep")
     assert sweep.posture.mode == "ellipse_facing" and sweep.posture.ellipse_major_m == 1.0
     assert sweep.task.sine_amplitude_W[0] == 0.5
