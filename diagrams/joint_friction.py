@@ -8,6 +8,7 @@ model has too; this system adds only the real arm's departure from it, so the si
 differs from any model by its per-joint mismatch factors.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,9 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import (
+    COULOMB_MOTOR_NEGATIVE_NM,
+    COULOMB_MOTOR_POSITIVE_NM,
+    GEAR_RATIOS,
     SPREAD,
     VISCOUS_NMS,
     FrictionModelConfig,
@@ -112,6 +116,27 @@ class JointFriction(LeafSystem):
         config.validate()
         self._model = config.friction_model()
         self._factors = config.factors()
+        # _arm_torque's law per joint on Python floats (it runs at every plant step; a
+        # dozen numpy calls on six numbers cost several times the arithmetic):
+        # (gear sign, Coulomb level motor-positive, motor-negative, factor, viscous excess).
+        m = self._model
+        self._joints = [
+            (
+                math.copysign(1.0, g),
+                float(cp) * m.coulomb_scale,
+                float(cn) * m.coulomb_scale,
+                float(f),
+                float((f - 1.0) * b),
+            )
+            for g, cp, cn, f, b in zip(
+                GEAR_RATIOS,
+                COULOMB_MOTOR_POSITIVE_NM,
+                COULOMB_MOTOR_NEGATIVE_NM,
+                self._factors,
+                VISCOUS_NMS,
+                strict=True,
+            )
+        ]
         self._state_port = self.DeclareVectorInputPort(name="state", size=2 * NUM_JOINTS)
         self.DeclareVectorOutputPort(
             name="generalized_force", size=NUM_JOINTS, calc=self._calc_force
@@ -123,7 +148,18 @@ class JointFriction(LeafSystem):
         return self._factors.copy()
 
     def _calc_force(self, context: Context, output: BasicVector) -> None:
-        v_arm = self._state_port.Eval(context)[NUM_JOINTS + NUM_BASE :]
-        force = np.zeros(NUM_JOINTS)
-        force[NUM_BASE:] = _arm_torque(v_arm, self._model, self._factors)
+        # _arm_torque's arithmetic on floats (tests/test_joint_friction.py: equal to 1e-12).
+        v_arm = self._state_port.Eval(context)[NUM_JOINTS + NUM_BASE :].tolist()
+        m = self._model
+        peak = m.stiction_ratio - 1.0
+        inv_vs = 1.0 / m.stribeck_velocity_radps
+        inv_eps = 1.0 / m.smoothing_radps
+        force = [0.0] * NUM_JOINTS
+        for j, (v, (sign, c_pos, c_neg, f, b_excess)) in enumerate(
+            zip(v_arm, self._joints, strict=True)
+        ):
+            coulomb = c_pos if sign * v >= 0.0 else c_neg
+            x = v * inv_vs
+            level = coulomb * (1.0 + peak * math.exp(-x * x))
+            force[NUM_BASE + j] = -(level * math.tanh(v * inv_eps)) * f - b_excess * v
         output.SetFromVector(force)
