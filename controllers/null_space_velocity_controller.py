@@ -28,6 +28,8 @@ from mobile_osf.controllers.osf import (
     velocity_command,
 )
 
+BASE_INVERSES = ("dynamically_consistent", "pseudo_inverse", "none")
+
 
 @dataclass(kw_only=True)
 class VelocityControllerConfig(Config, prefix="velocity"):
@@ -48,6 +50,14 @@ class VelocityControllerConfig(Config, prefix="velocity"):
     # law does not change when the tick is absent.
     task_length_m: float = rng(0.1, low=0.0, low_open=True, high=10.0, unit="m")
     max_task_mass_kg: float = rng(1000.0, low=0.0, low_open=True, high=1e6, unit="kg")
+    # How the task reaches the base, one of BASE_INVERSES (for ablation studies):
+    # "dynamically_consistent", the paper's Jbar = A^-1 J^T Lambda and its N;
+    # "pseudo_inverse", the kinematic J+ = J^T (J J^T)^-1 and I - J+ J instead, which
+    # weights a metre of base travel like a radian of a joint and ignores the inertia (the
+    # same singularity bound, on S J J^T S); "none", uncoordinated: the base gets only its
+    # posture velocity (its path), no task term, and the diagram runs the arm-only torque
+    # law that meets the base's motion as a measured disturbance.
+    base_inverse: str = rng("dynamically_consistent", choices=BASE_INVERSES)
 
 
 def resolved_rate_command(
@@ -82,11 +92,24 @@ def resolved_rate_command(
     R_WF = R_WT if task[s["task_frame_is_tool"]][0] > 0.5 else _IDENTITY_3
     Omega, _ = selection_matrices(R_WF, task[s["motion_mask_F"]])
     dx = Omega @ dx_full
+    return velocity_command(Jbar, dx, N, posture_velocity(q, posture)), e_R, e_p
 
+
+def posture_velocity(q: np.ndarray, posture: np.ndarray) -> np.ndarray:
+    """The null-space velocity ``dq0 = (k > 0) v_d - k (q - q_d)`` of a PostureReference."""
     p = _POSTURE
     k = posture[p["k"]]
-    dq0 = (k > 0.0) * posture[p["v_d"]] - k * (q - posture[p["q_d"]])
-    return velocity_command(Jbar, dx, N, dq0), e_R, e_p
+    return (k > 0.0) * posture[p["v_d"]] - k * (q - posture[p["q_d"]])
+
+
+def pseudo_inverse_terms(
+    J: np.ndarray, *, eig_floor: float, length_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(J+, I - J+ J)``: the kinematic pseudo-inverse in place of ``(Jbar, N)``. It is
+    ``Jbar`` with the identity for the inertia, so the same singularity bound applies and
+    J+ is exact (``J^T (J J^T)^-1``) wherever that bound is not active."""
+    terms = osf_terms(np.eye(J.shape[1]), J, eig_floor=eig_floor, length_m=length_m)
+    return terms.Jbar, terms.N
 
 
 DIAGNOSTICS = [
@@ -104,6 +127,7 @@ _TASK = TaskReference.slices()
 _POSTURE = PostureReference.slices()
 _TICK = OsfTick.slices()
 _IDENTITY_3 = np.eye(3)
+_ZERO_ARM = np.zeros(NUM_JOINTS - NUM_BASE)
 _STATE_SIZE = 2 * NUM_JOINTS
 
 
@@ -202,7 +226,8 @@ class NullSpaceVelocityController(LeafSystem):
     def _osf_quantities(
         self, context: Context, q: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, bool] | None:
-        """``(p_WT, R_WT, Jbar, N, used_tick, q_offset, floored)``, or None if not finite."""
+        """``(p_WT, R_WT, Jbar, N, used_tick, q_offset, floored)``, or None if not finite;
+        ``Jbar`` and ``N`` are those of ``config.base_inverse``."""
         tick = self._osf_tick_port.Eval(context) if self._osf_tick_port.HasValue(context) else None
         # An all-zero R_WT is no rotation: it is the publisher's initial state before its
         # first tick (at t = 0 both controllers update together and this one reads it).
@@ -214,6 +239,8 @@ class NullSpaceVelocityController(LeafSystem):
             Jbar = tick[_TICK["Jbar"]].reshape(NUM_JOINTS, TASK_DIM)
             N = tick[_TICK["N"]].reshape(NUM_JOINTS, NUM_JOINTS)
             q_offset = float(np.abs(q - tick[_TICK["q"]]).max())
+            if self._config.base_inverse == "pseudo_inverse":
+                Jbar, N = self._pseudo_inverse(tick[_TICK["J"]].reshape(TASK_DIM, NUM_JOINTS))
             return p_WT, R_WT, Jbar, N, 1.0, q_offset, False
         plant, scratch = self._plant, self._scratch
         plant.SetPositions(scratch, q)
@@ -233,14 +260,14 @@ class NullSpaceVelocityController(LeafSystem):
             eig_floor=1.0 / self._config.max_task_mass_kg,
             length_m=self._config.task_length_m,
         )
-        return (
-            X_WT.translation(),
-            X_WT.rotation().matrix(),
-            terms.Jbar,
-            terms.N,
-            0.0,
-            0.0,
-            terms.floored,
+        Jbar, N = terms.Jbar, terms.N
+        if self._config.base_inverse == "pseudo_inverse":
+            Jbar, N = self._pseudo_inverse(J)
+        return (X_WT.translation(), X_WT.rotation().matrix(), Jbar, N, 0.0, 0.0, terms.floored)
+
+    def _pseudo_inverse(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pseudo_inverse_terms(
+            J, eig_floor=1.0 / self._config.max_task_mass_kg, length_m=self._config.task_length_m
         )
 
     def _calc_command(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
@@ -275,6 +302,10 @@ class NullSpaceVelocityController(LeafSystem):
         diagnostics[_DIAG["osf_tick_used"]] = used_tick
         diagnostics[_DIAG["osf_tick_q_offset"]] = q_offset
         diagnostics[_DIAG["eig_floored"]] = 1.0 if floored else 0.0
+        if self._config.base_inverse == "none":
+            # Uncoordinated: the base follows its posture path alone; the arm is the torque
+            # loop's (no arm command to log or to feed the friction feed-forward).
+            dq = np.concatenate([posture_velocity(q, posture)[:NUM_BASE], _ZERO_ARM])
         if not np.isfinite(dq).all():
             diagnostics[_DIAG["nonfinite"]] = 1.0
             return np.zeros(NUM_JOINTS), diagnostics

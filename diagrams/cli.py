@@ -15,6 +15,7 @@ import argparse
 import contextlib
 import math
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -36,10 +37,14 @@ from mobile_osf.diagrams.run import (
     setting_warnings,
 )
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError
+from mobile_osf.diagrams.study import executor
 from mobile_osf.diagrams.sweep import MAX_RUNS as SWEEP_MAX_RUNS
 from mobile_osf.diagrams.sweep import format_table, plan_sweep, run_sweep
 
 PROG = "mobile-osf"
+
+# --workers: dask worker processes on this machine; past this it is a typo.
+MAX_WORKERS = 1024
 
 # One line per built-in scenario: SPEC section 4, column "what"; then ours (not the paper's).
 DESCRIPTIONS = {
@@ -540,11 +545,16 @@ def sweep(
     metrics: Sequence[str] = (),
     out_dir: str | Path = "out",
     quiet: bool = False,
+    workers: int = 0,
+    scheduler: str | None = None,
 ) -> int:
     """``mobile-osf sweep``: scenario ``name`` once per value of each ``vary``
     (``KEY=V1,V2,...``, their cartesian product), into ``out_dir/sweep-<name>/``: one folder
-    per run, sweep.json, sweep.md and sweep.png; prints a line per run and the table."""
+    per run, sweep.json, sweep.md and sweep.png; prints a line per run and the table. The
+    runs execute in this process (``workers=0``) or on dask (``workers``, ``scheduler``:
+    see :func:`study`)."""
     with _checking_input():
+        _check_executor(workers, scheduler, in_process_default=True)
         _check_duration(duration_s)
         _check_out_folder(out_dir, f"sweep-{name}")
         plan = plan_sweep(
@@ -556,7 +566,10 @@ def sweep(
             metrics=metrics,
         )
     _warn(*(c.scenario for c in plan.combinations))
-    result = run_sweep(plan, out_dir=out_dir, progress=not quiet)
+    with contextlib.ExitStack() as stack:
+        with _checking_input():  # a scheduler that cannot be reached is bad input
+            pool = stack.enter_context(executor(workers=workers, scheduler=scheduler))
+        result = run_sweep(plan, out_dir=out_dir, progress=not quiet, pool=pool)
     for combination, done in zip(plan.combinations, result.runs, strict=True):
         _warn_after_run(combination.scenario, done["metrics"], combination.label)
     print(format_table(result))
@@ -569,6 +582,98 @@ def sweep(
     stopped = result.stopped()
     if stopped:
         print(f"{PROG}: sweep {name}: stopped early: {', '.join(stopped)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _check_executor(
+    workers: int | None, scheduler: str | None, *, in_process_default: bool
+) -> None:
+    """--workers N (1..MAX_WORKERS; 0 too where the command runs in this process by
+    default) or --scheduler ADDRESS, not both."""
+    from mobile_osf.diagrams.study import check_scheduler_address
+
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
+        if workers:
+            raise ScenarioError(
+                "--workers is for the local cluster; with --scheduler the scheduler's workers "
+                "run the runs"
+            )
+    low = 0 if in_process_default else 1
+    if workers is not None and not low <= workers <= MAX_WORKERS:
+        raise ScenarioError(
+            f"--workers must be an integer in [{low}, {MAX_WORKERS}], got {workers}"
+        )
+
+
+def study(
+    *,
+    name: str,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    out_dir: str | Path = "out",
+    resume: bool = False,
+    overrides: Sequence[str] = (),
+    quiet: bool = False,
+) -> int:
+    """``mobile-osf study``: the study ``name`` (built-in) or file, every run built and
+    checked first, then run on a dask LocalCluster of ``workers`` (default: the cores)
+    single-threaded processes or on the workers of ``scheduler``, each run written to
+    ``out_dir/study-NAME/runs/`` as it lands (``resume``: those already there are
+    skipped), then study.json, study.csv, study.md and a PNG per scenario. Exit 1 when a
+    run did not end ok, 130 when interrupted (the finished runs stay; --resume goes on)."""
+    from mobile_osf.diagrams.study import plan_study, run_line, run_study
+    from mobile_osf.diagrams.study_report import (
+        markdown_table,
+        shown_metrics,
+        summarize,
+        write_outputs,
+    )
+
+    with _checking_input():
+        _check_executor(workers, scheduler, in_process_default=False)
+        plan = plan_study(name, overrides=overrides)
+        _check_out_folder(out_dir, f"study-{plan.name}", f"study-{plan.name}/runs")
+    folder = Path(out_dir) / f"study-{plan.name}"
+    args = [PROG, "study", name, *(f"--set={t}" for t in overrides)]
+    args += [f"--workers={workers}"] if workers else []
+    args += [f"--scheduler={scheduler}"] if scheduler else []
+    with contextlib.ExitStack() as stack:
+        with _checking_input():  # a scheduler that cannot be reached is bad input
+            pool = stack.enter_context(executor(workers=workers, scheduler=scheduler))
+        if not resume and folder.exists():
+            shutil.rmtree(folder)  # a new study replaces the old one, as run and sweep do
+        folder.mkdir(parents=True, exist_ok=True)
+        result = run_study(
+            plan.runs,
+            title=f"study {plan.name}",
+            runs_dir=folder / "runs",
+            pool=pool,
+            resume=resume,
+            progress=not quiet,
+            on_run=lambda *args: print(run_line(*args), flush=True),
+        )
+    files = write_outputs(plan, result, folder, shlex.join(args))
+    summary = summarize(plan, result.rows)
+    for scenario in plan.scenarios:
+        table = markdown_table(plan, summary, scenario, shown_metrics(plan, result.rows, scenario))
+        print(f"\n{scenario}:\n{table}")
+    print(f"results: {folder}/ ({', '.join(files)}, runs/)")
+    if result.interrupted:
+        print(
+            f"{PROG}: study {plan.name} interrupted: {len(result.rows)} of {len(plan.runs)} runs "
+            f"written; {PROG} study {name} --resume runs the rest",
+            file=sys.stderr,
+        )
+        return 130
+    failed = [r["label"] for r in result.rows if r["status"] != "ok"]
+    if failed:
+        print(
+            f"{PROG}: study {plan.name}: {len(failed)} runs did not end ok: "
+            f"{', '.join(failed[:5])}{' ...' if len(failed) > 5 else ''}",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -707,6 +812,29 @@ def _add_meshcat_options(parser: argparse.ArgumentParser, what: str) -> None:
         action="store_false",
         help="with --meshcat, exit at once instead of waiting for Enter (never waits "
         "without a terminal)",
+    )
+
+
+def _study_names() -> list[str]:
+    from mobile_osf.diagrams.study import study_names
+
+    return study_names()
+
+
+def _add_executor_options(parser: argparse.ArgumentParser, default: str) -> None:
+    """--workers N and --scheduler ADDRESS (sweep, study)."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"dask worker processes on this machine, one thread each (default {default})",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on the workers of an existing dask scheduler, e.g. tcp://host:8786",
     )
 
 
@@ -898,6 +1026,33 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
     p.add_argument("--quiet", action="store_true", help="no progress bars (the line per run stays)")
+    _add_executor_options(p, default="0: in this process, one run after another")
+
+    p = commands.add_parser(
+        "study",
+        help="a study: scenarios x variants x a grid x seeds, run on dask; tables and plots",
+        description="Runs study NAME (built-in: " + ", ".join(_study_names()) + ") or FILE "
+        "(YAML: scenarios, set, variants, grid, seeds, metrics; see the README's Studies) on "
+        "a dask LocalCluster of single-threaded worker processes, or on the workers of "
+        "--scheduler. Every run is built and checked first: bad input writes nothing. Each "
+        "run is written to DIR/study-NAME/runs/LABEL/ as it finishes; then study.json, "
+        "study.csv, study.md (the tables, date, versions, machine, runs/hour) and one PNG "
+        "per scenario. A run that fails is a row with its error.",
+        epilog="cluster: `dask scheduler` on one machine, `dask worker tcp://HOST:8786` on "
+        "each machine with mobile-osf installed, then mobile-osf study NAME --scheduler "
+        "tcp://HOST:8786",
+    )
+    p.add_argument("name", metavar="NAME|FILE", help="a built-in study or a study file")
+    _add_set_option(p, "override one field in every run, e.g. duration_s=2 (repeatable)")
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep DIR/study-NAME/ and skip the runs already in it (same settings hash); "
+        "without it the folder is replaced",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar (the line per run stays)")
+    _add_executor_options(p, default="the machine's cores")
 
     p = commands.add_parser(
         "force-loop",
@@ -987,6 +1142,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 duration_s=args.duration,
                 metrics=args.metrics,
                 out_dir=args.out,
+                quiet=args.quiet,
+                workers=args.workers or 0,
+                scheduler=args.scheduler,
+            )
+        if args.command == "study":
+            return study(
+                name=args.name,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                out_dir=args.out,
+                resume=args.resume,
+                overrides=args.overrides,
                 quiet=args.quiet,
             )
         if args.command == "force-loop":

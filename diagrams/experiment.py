@@ -289,6 +289,15 @@ def _add_base_command(
     return desired
 
 
+def arm_only_law(scenario: Scenario) -> bool:
+    """Whether the torque loop runs the OSF on the arm's six joints: a still base under the
+    arm law (the paper's stand-alone PUMA), or the uncoordinated scheme
+    (``velocity.base_inverse: none``), where the base drives its own path and the arm meets
+    its motion only through the measured state."""
+    still_arm = not scenario.move_base and scenario.still_base_law == "arm"
+    return still_arm or scenario.velocity.base_inverse == "none"
+
+
 def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Experiment:
     """Builds the experiment's Diagram (named after the scenario) with its logs. The
     argument is not modified: the returned Experiment holds the scenario as used (IK-solved
@@ -322,7 +331,7 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
         OsfTorqueController(
             model,
             scenario.gains,
-            base_locked=not scenario.move_base and scenario.still_base_law == "arm",
+            base_locked=arm_only_law(scenario),
             friction_compensation=scenario.friction_compensation,
         ),
     )

@@ -10,12 +10,14 @@ mismatch (``controller_model.base_inertia=diagonal,full``), with the force loop'
 Each value is applied exactly like ``--set KEY=VALUE`` (after the scenario file and the
 ``--set`` overrides); several ``--vary`` give their cartesian product (at most
 :data:`MAX_RUNS` runs). Every combination is built and checked before the first run, so a
-bad value fails fast and nothing is written. ``DIR/sweep-NAME/`` holds one folder per run
-(``run()``'s files, no figure), ``sweep.json``, ``sweep.md`` and ``sweep.png``; it is staged
-in a hidden folder next to it and renamed at the end, so a failed sweep leaves nothing
-half-written.
+bad value fails fast and nothing is written. The runs execute on the study engine
+(diagrams/study.py), in this process unless workers or a scheduler are given.
+``DIR/sweep-NAME/`` holds one folder per run (run.json, metrics.json, the full log.npz),
+``sweep.json``, ``sweep.md`` and ``sweep.png``; it is staged in a hidden folder next to it
+and renamed at the end, so an interrupted sweep leaves nothing half-written.
 """
 
+import contextlib
 import itertools
 import json
 import math
@@ -23,12 +25,12 @@ import os
 import re
 import shlex
 import shutil
-import sys
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from pydrake.common.yaml import yaml_load
@@ -36,9 +38,12 @@ from pydrake.common.yaml import yaml_load
 from mobile_osf.diagrams.environment import describe, versions
 from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.report import fmt
-from mobile_osf.diagrams.run import build_scenario, parse_override, run
+from mobile_osf.diagrams.run import build_scenario, parse_override
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError
 from mobile_osf.diagrams.yaml_input import reject_tags
+
+if TYPE_CHECKING:  # study.py imports this module; the engine is imported where it runs
+    from mobile_osf.diagrams.study import Executor
 
 # A sweep is a handful to a few dozen runs; more is almost always a typo in a --vary.
 MAX_RUNS = 50
@@ -487,8 +492,8 @@ def _write_markdown(result: SweepResult, path: Path) -> None:
         f"Run {datetime.now(UTC):%Y-%m-%d %H:%M} UTC on {describe()}.",
         "",
         f"{len(result.runs)} runs, each with the scenario's settings and the values below "
-        "applied as `--set KEY=VALUE`; each run's files (metrics.json, log.npz, diagram) are in "
-        "its folder, named after its values.",
+        "applied as `--set KEY=VALUE`; each run's files (run.json, metrics.json, log.npz) are "
+        "in its folder, named after its values.",
         "",
         format_table(result),
         "",
@@ -501,11 +506,19 @@ def _write_markdown(result: SweepResult, path: Path) -> None:
 
 
 def run_sweep(
-    plan: SweepPlan, *, out_dir: str | Path = "out", progress: bool = False
+    plan: SweepPlan,
+    *,
+    out_dir: str | Path = "out",
+    progress: bool = False,
+    pool: "Executor | None" = None,
 ) -> SweepResult:
-    """Runs every combination of ``plan`` and writes ``out_dir/sweep-NAME/`` at the end (staged
-    in a hidden folder beside it; removed if anything fails). Prints one line per run on
-    stdout; ``progress`` adds each run's progress bar on stderr."""
+    """Runs every combination of ``plan`` on the study engine (diagrams/study.py), on
+    ``pool`` (default: in this process, one run after another), and writes
+    ``out_dir/sweep-NAME/`` at the end (staged in a hidden folder beside it; removed if the
+    sweep is interrupted, so a sweep is all or nothing). A run that raises is a row with
+    its error. Prints one line per run on stdout; ``progress`` adds a bar on stderr."""
+    from mobile_osf.diagrams.study import executor, run_line, run_study, spec_for
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"sweep-{plan.name}"
@@ -514,32 +527,34 @@ def run_sweep(
     umask = os.umask(0)
     os.umask(umask)
     staging.chmod(0o777 & ~umask)
-    total = len(plan.combinations)
-    runs = []
+    specs = [
+        spec_for(c.scenario, label=c.label, variant=None, point=c.values, seed=0, log_every=1)
+        for c in plan.combinations
+    ]
     try:
-        for i, combination in enumerate(plan.combinations, 1):
-            if progress:
-                print(f"sweep {plan.name} [{i}/{total}]: {combination.label}", file=sys.stderr)
-            result = run(
-                scenario=combination.scenario, out_dir=staging, progress=progress, figure=False
+        with contextlib.ExitStack() as stack:
+            if pool is None:
+                pool = stack.enter_context(executor(workers=0))
+            done = run_study(
+                specs,
+                title=f"sweep {plan.name}",
+                runs_dir=staging,
+                pool=pool,
+                progress=progress,
+                on_run=lambda *args: print(run_line(*args), flush=True),
             )
-            (staging / plan.name).rename(staging / combination.label)
-            metrics = result.metrics
-            runs.append(
-                {
-                    "label": combination.label,
-                    "texts": combination.texts,
-                    "values": combination.values,
-                    "status": metrics.get("status"),
-                    "metrics": metrics,
-                }
-            )
-            wall = metrics.get("wall_s")
-            print(
-                f"[{i}/{total}] {combination.label}: {metrics.get('status')}, "
-                f"{fmt(metrics.get('duration_s'), 's', 3)} simulated in {fmt(wall, 's', 3)} wall",
-                flush=True,
-            )
+        if done.interrupted:
+            raise KeyboardInterrupt
+        runs = [
+            {
+                "label": combination.label,
+                "texts": combination.texts,
+                "values": combination.values,
+                "status": row["metrics"].get("status") or f"error: {row['error']}",
+                "metrics": row["metrics"],
+            }
+            for combination, row in zip(plan.combinations, done.rows, strict=True)
+        ]
         shown = [
             spec
             for spec in plan.metrics
@@ -559,6 +574,7 @@ def run_sweep(
             "skipped_metrics": skipped,
             "runs": result.rows(),
             "environment": versions(),
+            "executor": done.where,
         }
         (staging / "sweep.json").write_text(json.dumps(document, indent=2, default=str) + "\n")
         _write_markdown(result, staging / "sweep.md")

@@ -9,7 +9,17 @@ from pathlib import Path
 import pytest
 from cli_runner import cli
 
-SUBCOMMANDS = ("station", "run", "graph", "list", "reproduce", "bench", "sweep", "force-loop")
+SUBCOMMANDS = (
+    "station",
+    "run",
+    "graph",
+    "list",
+    "reproduce",
+    "bench",
+    "sweep",
+    "study",
+    "force-loop",
+)
 SCENARIOS = (
     "free_motion_low",
     "free_motion_high",

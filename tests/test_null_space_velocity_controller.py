@@ -340,3 +340,77 @@ def test_command_changes_only_every_period(controller_plant):
 def test_bad_config_raises_naming_the_field(controller_plant, field, value):
     with pytest.raises(ValueError, match=field):
         make_dut(controller_plant, **{field: value})
+
+
+# velocity.base_inverse (the ablation's schemes (a) and (b)).
+
+
+@pytest.mark.parametrize("from_tick", [False, True])
+def test_pseudo_inverse_command_is_the_minimum_norm_solution(controller_plant, from_tick):
+    """base_inverse=pseudo_inverse: with no posture, dq = pinv(J) dx, the least-norm joint
+    velocity that realises the twist (J dq = dx, dq in the row space of J), where the
+    paper's Jbar gives another solution of J dq = dx; with a posture, J dq still equals
+    the twist and the posture moves through the orthogonal projector I - J+ J. Computed here
+    or from an OSF tick alike (the tick's J is used, not its Jbar)."""
+    p_WT, R_WT, J, M = kinematics(controller_plant, Q0)
+    V_WD = np.array([0.1, -0.2, 0.05, 0.03, -0.04, 0.02])
+    task = dataclasses.replace(TaskReferenceValue.hold(p_WT, R_WT), V_WD=V_WD).pack()
+    extra = {"osf_tick": build_tick(controller_plant, Q0, V0)} if from_tick else {}
+    dut = make_dut(controller_plant, base_inverse="pseudo_inverse")
+    dq, base, _ = tick(dut, state=state_at(Q0), task=task, posture_vector=posture(), **extra)
+    assert_allclose(dq, np.linalg.pinv(J) @ V_WD, rtol=0, atol=ATOL)
+    assert_array_equal(base, dq[:3])
+    paper, _, _ = tick(
+        make_dut(controller_plant), state=state_at(Q0), task=task, posture_vector=posture(), **extra
+    )
+    assert_allclose(J @ paper, V_WD, rtol=0, atol=ATOL)
+    assert np.abs(paper - dq).max() > 1e-3  # the two inverses differ at this pose
+    q_d = Q0 + np.array([0.3, -0.2, 0, 0, 0, 0, 0, 0, 0])
+    k = np.array([2.0, 2.0, 0, 0, 0, 0, 0, 0, 0])
+    moved, _, _ = tick(
+        dut, state=state_at(Q0), task=task, posture_vector=posture(q_d=q_d, k=k), **extra
+    )
+    assert_allclose(J @ moved, V_WD, rtol=0, atol=ATOL)
+    dq0 = k * (q_d - Q0)
+    projector = np.eye(9) - np.linalg.pinv(J) @ J
+    assert_allclose(moved - dq, projector @ dq0, rtol=0, atol=ATOL)
+    assert (moved - dq)[:2] @ (q_d - Q0)[:2] > 0.0
+
+
+def test_no_base_inverse_gives_the_base_its_posture_path_alone(controller_plant):
+    """base_inverse=none (uncoordinated): the base's command is v_d - k (q - q_d) on its
+    own joints whatever the task asks (a twist and a pose error change nothing), and the
+    arm gets no velocity command."""
+    dut = make_dut(controller_plant, base_inverse="none")
+    p_WT, R_WT, _, _ = kinematics(controller_plant, Q0)
+    q_d = Q0 + np.array([0.3, -0.2, 0.1, 0.5, 0, 0, 0, 0, 0])
+    v_d = np.array([0.1, 0.05, 0.02, 0.3, 0, 0, 0, 0, 0])
+    k = np.array([2.0, 2.0, 1.0, 1.0, 0, 0, 0, 0, 0])
+    expected = v_d[:3] - k[:3] * (Q0 - q_d)[:3]
+    for task in (
+        TaskReferenceValue.hold(p_WT, R_WT).pack(),
+        dataclasses.replace(
+            TaskReferenceValue.hold(p_WT + 0.02, R_WT), V_WD=np.full(6, 0.1)
+        ).pack(),
+    ):
+        dq, base, _ = tick(
+            dut, state=state_at(Q0), task=task, posture_vector=posture(q_d=q_d, v_d=v_d, k=k)
+        )
+        assert_allclose(base, expected, rtol=0, atol=1e-15)
+        assert_array_equal(dq[3:], np.zeros(6))
+
+
+def test_no_base_inverse_runs_the_arm_only_torque_law():
+    """The diagram of the uncoordinated scheme runs the torque loop on the arm's six joints
+    (as for a still base under the arm law), and the paper's scheme on all nine."""
+    from mobile_osf.diagrams.experiment import arm_only_law
+    from mobile_osf.diagrams.run import build_scenario
+
+    assert arm_only_law(
+        build_scenario("free_motion_high", overrides=["velocity.base_inverse=none"])
+    )
+    assert not arm_only_law(build_scenario("free_motion_high"))
+    assert not arm_only_law(
+        build_scenario("free_motion_high", overrides=["velocity.base_inverse=pseudo_inverse"])
+    )
+    assert arm_only_law(build_scenario("force_stationary"))

@@ -181,30 +181,51 @@ def test_metric_keys_are_those_of_metrics_json(swept):
             assert METRIC_KEYS[key] is None, key
 
 
-def test_failed_sweep_leaves_nothing_and_keeps_the_previous_one(tmp_path, monkeypatch):
-    """A run failing mid-sweep removes the staging folder and leaves an earlier sweep's
-    folder as it was."""
-    import mobile_osf.diagrams.sweep as sweep_module
+def _failing_second_run(monkeypatch, error: BaseException) -> None:
+    """The study engine's run() (which the sweep's runs go through) raises ``error`` on its
+    second call."""
+    import mobile_osf.diagrams.study as study_module
 
+    calls = []
+    real_run = study_module.run
+
+    def failing_run(**kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise error
+        return real_run(**kwargs)
+
+    monkeypatch.setattr(study_module, "run", failing_run)
+
+
+def test_interrupted_sweep_leaves_nothing_and_keeps_the_previous_one(tmp_path, monkeypatch):
+    """A sweep interrupted mid-way (Ctrl-C) removes the staging folder and leaves an
+    earlier sweep's folder as it was: a sweep is all or nothing."""
     plan = plan_sweep(NAME, vary=[f"{KEY}=10,5"], duration_s=0.05)
     out = tmp_path / "out"
     previous = out / f"sweep-{NAME}"
     previous.mkdir(parents=True)
     (previous / "sweep.json").write_text("{}")
-    calls = []
-    real_run = sweep_module.run
-
-    def failing_run(**kwargs):
-        calls.append(1)
-        if len(calls) == 2:
-            raise RuntimeError("simulated failure")
-        return real_run(**kwargs)
-
-    monkeypatch.setattr(sweep_module, "run", failing_run)
-    with pytest.raises(RuntimeError, match="simulated failure"):
+    _failing_second_run(monkeypatch, KeyboardInterrupt())
+    with pytest.raises(KeyboardInterrupt):
         run_sweep(plan, out_dir=out)
     assert [p.name for p in out.iterdir()] == [previous.name]
     assert [p.name for p in previous.iterdir()] == ["sweep.json"]
+
+
+def test_a_run_that_raises_is_a_row_with_its_error(tmp_path, monkeypatch):
+    """A run that raises does not end the sweep (the study engine's rule): it is a row
+    whose status is the error, the other runs are there, and the command exits 1."""
+    _failing_second_run(monkeypatch, RuntimeError("simulated failure"))
+    out = tmp_path / "out"
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = cli.sweep(name=NAME, vary=[f"{KEY}=10,5"], duration_s=0.05, out_dir=out, quiet=True)
+    assert code == 1
+    runs = json.loads((out / f"sweep-{NAME}" / "sweep.json").read_text())["runs"]
+    assert [r["status"] for r in runs] == ["ok", "error: RuntimeError: simulated failure"]
+    assert runs[1]["wall_s"] is None and runs[0]["wall_s"] > 0
+    assert f"[2/2] {KEY}=5: RuntimeError: simulated failure" in stdout.getvalue()
 
 
 def test_every_combination_is_built_like_set():
