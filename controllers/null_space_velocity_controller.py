@@ -25,7 +25,6 @@ from mobile_osf.controllers.osf import (
     orientation_error,
     osf_terms,
     selection_matrices,
-    velocity_command,
 )
 
 BASE_INVERSES = ("dynamically_consistent", "pseudo_inverse", "none")
@@ -90,9 +89,12 @@ def resolved_rate_command(
     dx_full[:3] = V_WD[:3] - kp_orientation * e_R
     dx_full[3:] = V_WD[3:] - kp_position * e_p
     R_WF = R_WT if task[s["task_frame_is_tool"]][0] > 0.5 else _IDENTITY_3
-    Omega, _ = selection_matrices(R_WF, task[s["motion_mask_F"]])
+    # R_WF is a pose's rotation and the mask a checked reference's: no validation (it
+    # was over half of this tick's cost).
+    Omega, _ = selection_matrices(R_WF, task[s["motion_mask_F"]], validate=False)
     dx = Omega @ dx_full
-    return velocity_command(Jbar, dx, N, posture_velocity(q, posture)), e_R, e_p
+    # velocity_command's law, dq = Jbar dx + N dq0, on arrays of known shapes.
+    return Jbar @ dx + N @ posture_velocity(q, posture), e_R, e_p
 
 
 def posture_velocity(q: np.ndarray, posture: np.ndarray) -> np.ndarray:
