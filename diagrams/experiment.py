@@ -33,6 +33,7 @@ from mobile_osf.diagrams.faults import add_fault_status
 from mobile_osf.diagrams.ik import solve_tool_pose
 from mobile_osf.diagrams.network_link import BaseStatePredictor, NetworkLink
 from mobile_osf.diagrams.odometry import Odometry
+from mobile_osf.diagrams.polishing_dose import add_polishing_dose
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError, validate_scenario
 from mobile_osf.diagrams.station import make_controller_plant, make_station, station_plant
 from mobile_osf.models import NUM_JOINTS
@@ -352,6 +353,9 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     # Ground truth only (the log): the plant's exact contact force on the tool.
     truth = builder.AddNamedSystem("contact_force", ContactForce(plant))
     builder.Connect(station.GetOutputPort("contact_results"), truth.GetInputPort("contact_results"))
+    if scenario.coverage.enabled:
+        # Ground truth only, like contact_force: the map of what the pad polished.
+        add_polishing_dose(builder, station, scenario.coverage, scenario.scene)
     measured = _add_measured_state(builder, scenario, station, initializers)
     for controller in (torque, velocity):
         builder.Connect(measured, controller.GetInputPort("state"))

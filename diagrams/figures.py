@@ -142,3 +142,120 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_coverage(
+    experiment: Experiment,
+    logs: dict,
+    coverage,
+    path: Path,
+    *,
+    planned=None,
+) -> None:
+    """Writes ``path`` (PNG): the Preston dose and the dwell over the workpiece's x-y with
+    the pad's path on them (solid in contact, dotted in the air; ``planned``, a
+    :class:`mobile_osf.diagrams.coverage.CoveragePath`, dashed), the upper surface's
+    outline, and the histogram of the dose over the upper surface (area-weighted) with the
+    threshold. ``coverage``: the run's :class:`mobile_osf.diagrams.polishing_dose.CoverageMap`."""
+    grid = coverage.grid
+    k_p = coverage.preston_coefficient
+    metrics = coverage.metrics()
+    R_WB = coverage.X_WB.rotation().matrix()
+    # The grid is in the workpiece's frame; drawn in the world's x-y when the two differ by
+    # a translation (the scenes' welds), else in the workpiece's own.
+    in_world = np.allclose(R_WB, np.eye(3), atol=1e-9)
+    offset = coverage.X_WB.translation()[:2] if in_world else np.zeros(2)
+    frame = "world" if in_world else "workpiece frame"
+
+    def to_plot(p_W: np.ndarray) -> np.ndarray:
+        if in_world:
+            return p_W[:2]
+        return (coverage.X_WB.inverse().multiply(p_W))[:2]
+
+    q = logs["state"][:9]
+    stride = max(1, q.shape[1] // 4000)
+    poses = tool_poses(experiment.plant, q[:, ::stride])
+    p_tool = to_plot(np.array([X.translation() for X in poses]).T)
+    ix = {name: i for i, name in enumerate(DIAGNOSTICS)}
+    in_contact = logs["osf_diagnostics"][ix["in_contact"], ::stride] > 0.5
+
+    fig = plt.figure(figsize=(13, 8), layout="constrained")
+    layout = fig.add_gridspec(2, 2, width_ratios=[2.2, 1.0])
+    fig.suptitle(
+        f"{experiment.scenario.name}: polished-area map, coverage "
+        + (
+            f"{100 * metrics['coverage_fraction']:.1f} %"
+            if metrics["coverage_fraction"] is not None
+            else "n/a"
+        )
+        + " of the upper surface (normal within "
+        + f"{grid.max_tilt_deg:g} deg of vertical), dose CV "
+        + (f"{metrics['dose_cv']:.2f}" if metrics["dose_cv"] is not None else "n/a")
+    )
+    x = grid.x_edges + offset[0]
+    y = grid.y_edges + offset[1]
+    blank = grid.cell_area_m2 <= 0
+    xc, yc = grid.centers()
+    maps = (
+        (coverage.dose / k_p, "Preston dose: int p |v| dt per area (Pa m)", "viridis"),
+        (coverage.dwell, "dwell: int p dt per area (Pa s)", "magma"),
+    )
+    for row, (values, title, cmap) in enumerate(maps):
+        ax = fig.add_subplot(layout[row, 0])
+        top = float(values.max())
+        mesh = ax.pcolormesh(
+            x, y, np.ma.masked_where(blank, values), cmap=cmap, shading="flat",
+            vmin=0.0, vmax=top if top > 0 else 1.0,
+        )  # fmt: skip
+        fig.colorbar(mesh, ax=ax, fraction=0.03, pad=0.01)
+        ax.contour(
+            xc + offset[0], yc + offset[1], grid.upper.astype(float), levels=[0.5],
+            colors="w", linewidths=0.8, linestyles="--",
+        )  # fmt: skip
+        air = np.where(in_contact, np.nan, p_tool[0])
+        ax.plot(air, p_tool[1], color="0.85", lw=0.6, ls=":", label="pad centre, in the air")
+        touch = np.where(in_contact, p_tool[0], np.nan)
+        ax.plot(touch, p_tool[1], color="w", lw=0.7, label="pad centre, in contact")
+        if planned is not None:
+            wp = planned.waypoints_W
+            for k, on in enumerate(planned.in_contact):
+                ax.plot(
+                    wp[k : k + 2, 0], wp[k : k + 2, 1], color="C1",
+                    lw=0.8 if on else 0.6, ls="--" if on else ":",
+                    label=("planned path" if k == 0 else None),
+                )  # fmt: skip
+        ax.set(xlabel=f"x (m), {frame}", ylabel=f"y (m), {frame}", title=title)
+        ax.set_aspect("equal")
+        ax.set_facecolor("0.92")
+        if row == 0:
+            ax.legend(loc="upper right", fontsize=7, framealpha=0.6)
+
+    ax = fig.add_subplot(layout[:, 1])
+    upper = grid.upper
+    dose = coverage.dose[upper] / k_p
+    area = grid.cell_area_m2[upper]
+    # The untouched part is one number, not a bar that dwarfs the rest.
+    touched = dose > 0
+    untouched = 1.0 - area[touched].sum() / area.sum() if area.sum() > 0 else 1.0
+    if touched.any():
+        top = max(float(dose.max()), coverage.dose_threshold_Pa_m)
+        ax.hist(dose[touched], bins=40, range=(0.0, 1.05 * top), weights=area[touched] * 1e4)
+    if not touched.any():
+        ax.set_xlim(0.0, 1.5 * max(coverage.dose_threshold_Pa_m, 1.0))
+    ax.text(
+        0.97, 0.85, f"untouched (dose 0): {100 * untouched:.1f} % of the upper surface",
+        transform=ax.transAxes, ha="right", fontsize=8,
+    )  # fmt: skip
+    ax.axvline(
+        coverage.dose_threshold_Pa_m, color="C3", lw=1,
+        label=f"threshold {coverage.dose_threshold_Pa_m:g} Pa m",
+    )  # fmt: skip
+    ax.set(
+        xlabel="Preston dose int p |v| dt per area (Pa m)",
+        ylabel="upper-surface area (cm^2)",
+        title="Dose over the touched upper surface",
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

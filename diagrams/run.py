@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Context, EventStatus
 
 from mobile_osf.controllers import osf_kernel
 from mobile_osf.controllers.checks import check_value, range_of
@@ -34,6 +34,7 @@ from mobile_osf.diagrams.experiment import (
 )
 from mobile_osf.diagrams.faults import fault_metrics
 from mobile_osf.diagrams.graph import write_graph
+from mobile_osf.diagrams.polishing_dose import CoverageMap, read_coverage_map, show_coverage_map
 from mobile_osf.diagrams.scenario import Layer, Scenario, ScenarioError, load_layers
 from mobile_osf.diagrams.step_response import (
     mean_step_settle_s,
@@ -204,6 +205,15 @@ def simulate(
 ) -> tuple[dict[str, np.ndarray], float, str]:
     """Runs the experiment's diagram to its duration. Returns (log arrays, wall time, status)
     where status is "ok" or why the run stopped early (a non-finite state)."""
+    logs, wall, status, _ = _simulate(experiment, progress=progress, meshcat=meshcat)
+    return logs, wall, status
+
+
+def _simulate(
+    experiment: Experiment, *, progress: bool = False, meshcat: Meshcat | None = None
+) -> tuple[dict[str, np.ndarray], float, str, Context]:
+    """:func:`simulate`, and the final root context (the state the logs do not keep: the
+    polished-area map)."""
     scenario = experiment.scenario
     simulator = Simulator(experiment.diagram)
     context = simulator.get_mutable_context()
@@ -247,7 +257,7 @@ def simulate(
     data = log.data()
     logs = {name: data[rows].copy() for name, rows in experiment.log_rows.items()}
     logs["t"] = log.sample_times().copy()
-    return logs, wall, (stopped[0] if stopped else "ok")
+    return logs, wall, (stopped[0] if stopped else "ok"), context
 
 
 def _masked_stats(values: np.ndarray, keep: np.ndarray) -> tuple[float | None, float | None]:
@@ -280,9 +290,16 @@ def released_times(
 
 
 def compute_metrics(
-    experiment: Experiment, logs: dict[str, np.ndarray], wall_s: float, status: str
+    experiment: Experiment,
+    logs: dict[str, np.ndarray],
+    wall_s: float,
+    status: str,
+    *,
+    coverage: CoverageMap | None = None,
 ) -> dict:
-    """metrics.json for one run (SI units; windows as stated in the keys' docs, README)."""
+    """metrics.json for one run (SI units; windows as stated in the keys' docs, README);
+    ``coverage``, the run's polished-area map if it has one, gives coverage_fraction and
+    dose_cv (null without)."""
     scenario = experiment.scenario
     t = logs["t"]
     diag = logs["osf_diagnostics"]
@@ -440,6 +457,7 @@ def compute_metrics(
         base_speed_mps=base_speed,
         status=logs["fault_status"],
     )
+    covered = coverage.metrics() if coverage is not None else {}
     settings = yaml_load(data=yaml_dump_typed(scenario))
     return {
         "scenario": scenario.name,
@@ -467,6 +485,8 @@ def compute_metrics(
         "singularity_floor_fraction_of_ticks": float(np.mean(diag[ix["floored"]] > 0.5)),
         "base_speed_max_mps": float(base_speed.max()),
         "contact_extent_m": contact_extent,
+        "coverage_fraction": covered.get("coverage_fraction"),
+        "dose_cv": covered.get("dose_cv"),
         "contact_lost_s": contact_lost_s,
         "contact_lost_true_s": contact_lost_true_s,
         "landing_bounce_s": landing_bounce_s,
@@ -498,14 +518,20 @@ def run(
     figure: bool = True,
 ) -> RunResult:
     """Builds and simulates ``scenario``; writes ``out_dir/<name>/`` (metrics.json, log.npz,
-    figure.png, diagram.dot/.svg, replay.html with ``replay``) all at once at the end, so a
+    figure.png, diagram.dot/.svg, replay.html with ``replay``, coverage.npz and
+    coverage.png with ``coverage.enabled``) all at once at the end, so a
     failed run leaves nothing half-written; a run that stopped early (non-finite state)
     goes to ``out_dir/<name>.failed/`` instead. ``out_dir=None`` writes nothing."""
     if replay and meshcat is None:
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
     experiment = make_experiment(scenario, meshcat)
-    logs, wall, status = simulate(experiment, progress=progress, meshcat=meshcat)
-    metrics = _finite_or_none(compute_metrics(experiment, logs, wall, status))
+    logs, wall, status, context = _simulate(experiment, progress=progress, meshcat=meshcat)
+    coverage = None
+    if experiment.scenario.coverage.enabled:
+        coverage = read_coverage_map(experiment.diagram, context, experiment.scenario.coverage)
+        if meshcat is not None:
+            show_coverage_map(meshcat, coverage)
+    metrics = _finite_or_none(compute_metrics(experiment, logs, wall, status, coverage=coverage))
     target = None
     if out_dir is not None:
         out_dir = Path(out_dir)
@@ -521,10 +547,14 @@ def run(
             (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
             np.savez_compressed(staging / "log.npz", **logs)
             write_graph(experiment.diagram, staging / "diagram")
+            if coverage is not None:
+                coverage.save(staging / "coverage.npz")
             if figure:
-                from mobile_osf.diagrams.figures import plot_run
+                from mobile_osf.diagrams.figures import plot_coverage, plot_run
 
                 plot_run(experiment, logs, metrics, staging / "figure.png")
+                if coverage is not None:
+                    plot_coverage(experiment, logs, coverage, staging / "coverage.png")
             if replay:
                 (staging / "replay.html").write_text(meshcat.StaticHtml())
             if target.exists():

@@ -44,6 +44,7 @@ from mobile_osf.diagrams.faults import FaultsConfig, check_fault_hardware
 from mobile_osf.diagrams.joint_friction import ArmFrictionConfig
 from mobile_osf.diagrams.network_link import LinkConfig
 from mobile_osf.diagrams.odometry import OdometryConfig
+from mobile_osf.diagrams.polishing_dose import WORKPIECES, CoverageConfig
 from mobile_osf.diagrams.yaml_input import (
     is_exponent_number,
     read_scenario_file,
@@ -237,10 +238,17 @@ class Scenario(Config):
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     # Injected faults, a timeline of events (diagrams/faults.py); none by default.
     faults: FaultsConfig = field(default_factory=FaultsConfig)
+    # The polished-area map (diagrams/polishing_dose.py); off by default.
+    coverage: CoverageConfig = field(default_factory=CoverageConfig)
 
     def _cross_checks(self) -> None:
         """The rules between sections (each field already in its range)."""
         check_fault_hardware(self)
+        if self.coverage.enabled and self.scene not in WORKPIECES:
+            raise ValueError(
+                f"coverage.enabled needs a workpiece to map: scene {' or '.join(WORKPIECES)}, "
+                f"got scene {self.scene!r}"
+            )
         drive, link = self.base_drive, self.link
         if drive.enabled:
             # The disturbance is sampled at the plant's step (add_base_disturbance).

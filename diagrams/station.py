@@ -98,11 +98,11 @@ def make_station(
     Exported ports: inputs ``arm_torque`` (6, N m) and ``base_desired_state``
     ([x, y, theta, xdot, ydot, thetadot]; with p = 0 gains only the velocities act);
     outputs ``state`` (18, [q; v]), ``base_state`` (6) and ``arm_state`` (12), each model
-    instance's own [q; v], ``reaction_forces``, ``contact_results`` and ``body_poses``. With
-    ``scenario.arm_friction.enabled`` the arm joints get friction (a JointFriction system
-    on the plant's applied generalized force); with ``scenario.base_drive.enabled`` the base
-    actuators get the drive's effort limits and the base a seeded caster-scrub and
-    wheel-slip force. With a
+    instance's own [q; v], ``reaction_forces``, ``contact_results``, ``body_poses`` and
+    ``body_spatial_velocities``. With ``scenario.arm_friction.enabled`` the arm joints get
+    friction (a JointFriction system on the plant's applied generalized force); with
+    ``scenario.base_drive.enabled`` the base actuators get the drive's effort limits and
+    the base a seeded caster-scrub and wheel-slip force. With a
     Meshcat, the illustration geometry, the collision geometry
     (hidden by default) and contact forces are drawn.
 
@@ -169,6 +169,7 @@ def make_station(
     builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
 
     if meshcat is not None:
         # A three-quarter view of robot and canopy instead of Meshcat's default.

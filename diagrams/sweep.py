@@ -75,6 +75,8 @@ METRIC_KEYS: dict[str, int | None] = {
     "singularity_floor_fraction_of_ticks": None,
     "base_speed_max_mps": None,
     "contact_extent_m": 2,
+    "coverage_fraction": None,
+    "dose_cv": None,
     "contact_lost_s": None,
     "contact_lost_true_s": None,
     "landing_bounce_s": None,
