@@ -97,6 +97,11 @@ class ControllerModelConfig(Config, prefix="controller_model"):
     # Scale on the base (chassis) mass in the controller's model, in (0, 100]; 1 is the
     # true mass.
     base_mass_scale: float = rng(1.0, low=0, low_open=True, high=100)
+    # A payload error: mass the controller's model adds to the tool (1.5 kg, COM 7 cm out
+    # along the sensor's Z), its rotational inertia scaled with it, kg, in [-1, 20]
+    # (negative: the model's tool is lighter than the real one; 0: the true tool). The
+    # force sensor's weight removal keeps the true tool: this is the model's error only.
+    payload_mass_kg: float = rng(0.0, low=-1.0, high=20.0, unit="kg")
 
 
 @dataclass(kw_only=True)

@@ -224,7 +224,8 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
     """The robot model the controllers compute with (no scene, no contact, no SceneGraph).
 
     Built from the same model files as the station; ``scenario.controller_model`` chooses
-    the base inertia (``diagonal`` as in the paper, or ``full``) and a base mass scale.
+    the base inertia (``diagonal`` as in the paper, or ``full``), a base mass scale and a
+    payload error (mass added to the tool).
     The scenario is validated unless ``validated`` says the caller just did.
     """
     if not validated:
@@ -245,6 +246,13 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
             s * M_BBo_B.get_mass(), M_BBo_B.get_com(), M_BBo_B.get_unit_inertia()
         )
     chassis.SetSpatialInertiaInBodyFrame(context, M_BBo_B)
+    if config.payload_mass_kg != 0.0:
+        tool = plant.GetBodyByName("tool", robot.tool)
+        M_TTo_T = tool.default_spatial_inertia()
+        mass = M_TTo_T.get_mass() + config.payload_mass_kg
+        tool.SetSpatialInertiaInBodyFrame(
+            context, SpatialInertia(mass, M_TTo_T.get_com(), M_TTo_T.get_unit_inertia())
+        )
     plant.SetPositions(context, np.asarray(scenario.q0))
     return ControllerPlant(
         plant=plant,

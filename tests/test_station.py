@@ -12,6 +12,7 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ContactResults
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import PortDataType
 
@@ -201,6 +202,46 @@ def test_base_mass_scale_scales_the_chassis(sim_plant, scale):
         full = chassis_base_block(q[2], CHASSIS_MASS, CHASSIS_COM[:2], CHASSIS_IZZ_COM)
         assert_allclose(D[:3, :3], (scale - 1.0) * full, rtol=0, atol=1e-11)
         assert_allclose(D[3:, :], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("payload", [-1.0, 2.0])
+def test_payload_error_adds_mass_at_the_tools_com(sim_plant, payload):
+    """payload_mass_kg m adds m at the tool's COM (its unit inertia kept): the controller's
+    gravity torques differ from the true ones by exactly those of a point-like m there
+    (plus its inertia), and its mass matrix by a positive semidefinite (m > 0) or negative
+    semidefinite (m < 0) term; the base block's chassis part is untouched."""
+    plant, context = sim_plant
+    model = make_controller_plant(
+        Scenario(
+            controller_model=ControllerModelConfig(base_inertia="full", payload_mass_kg=payload)
+        )
+    )
+    tool = model.plant.GetBodyByName("tool")
+    assert tool.get_mass(model.context) == pytest.approx(1.5 + payload, rel=1e-15)
+    ctrl_context = model.context.Clone()
+    rng = np.random.default_rng(SEED + 3)
+    for _ in range(3):
+        q = random_q(rng)
+        plant.SetPositions(context, q)
+        model.plant.SetPositions(ctrl_context, q)
+        D = model.plant.CalcMassMatrix(ctrl_context) - plant.CalcMassMatrix(context)
+        eig = np.linalg.eigvalsh(0.5 * (D + D.T))
+        if payload > 0:
+            assert eig.min() > -1e-9 and eig.max() > 1e-3
+        else:
+            assert eig.max() < 1e-9 and eig.min() < -1e-3
+        # Gravity: the extra weight m g at the tool's COM, through its Jacobian.
+        Jv = plant.CalcJacobianTranslationalVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            tool.body_frame(),
+            np.array([0.0, 0.0, 0.07]),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
+        g_ctrl = model.plant.CalcGravityGeneralizedForces(ctrl_context)
+        g_sim = plant.CalcGravityGeneralizedForces(context)
+        assert_allclose(g_ctrl - g_sim, Jv.T @ np.array([0.0, 0.0, -9.81 * payload]), atol=1e-9)
 
 
 def test_controller_plant_starts_at_q0_and_names_the_tool_tip():

@@ -215,9 +215,10 @@ def test_the_scheduler_path_runs_on_a_cluster_given_by_address(tmp_path):
 
 
 def test_every_built_in_study_reads_and_builds():
-    """The built-in studies are the issue's six; each reads, every variant and every grid
-    value builds a valid scenario on the paper hardware, and the ablation's variants are
-    those of the issue that exist (a, b, c, e) beside the paper's method."""
+    """The built-in studies are the issue's six and the payload error; each reads, every
+    variant and every grid value builds a valid scenario on the paper hardware, and the
+    ablation's variants are those of the issue that exist (a, b, c, e) beside the paper's
+    method."""
     assert study_names() == [
         "ablation",
         "base_lag",
@@ -225,6 +226,7 @@ def test_every_built_in_study_reads_and_builds():
         "base_speed",
         "link_latency",
         "mismatch",
+        "payload",
     ]
     for name in study_names():
         _, study, sets, variants, grid, _ = load_study(name)

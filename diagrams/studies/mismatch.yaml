@@ -2,8 +2,7 @@
 description: >-
   Errors against the scale of the base's mass in the controller's model
   (controller_model.base_mass_scale; 1 is the true mass), with the paper's diagonal base
-  inertia. The payload error the issue asks for needs a controller_model setting that
-  does not exist yet. Paper hardware, 12 s runs.
+  inertia. The payload error is the payload study. Paper hardware, 12 s runs.
 scenarios: [free_motion_high, force_moving, polish_moving]
 duration_s: 12
 seeds: 3
