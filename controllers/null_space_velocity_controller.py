@@ -51,11 +51,14 @@ class VelocityControllerConfig(Config, prefix="velocity"):
     max_task_mass_kg: float = rng(1000.0, low=0.0, low_open=True, high=1e6, unit="kg")
     # How the task reaches the base, one of BASE_INVERSES (for ablation studies):
     # "dynamically_consistent", the paper's Jbar = A^-1 J^T Lambda and its N;
-    # "pseudo_inverse", the kinematic J+ = J^T (J J^T)^-1 and I - J+ J instead, which
-    # weights a metre of base travel like a radian of a joint and ignores the inertia (the
-    # same singularity bound, on S J J^T S); "none", uncoordinated: the base gets only its
-    # posture velocity (its path), no task term, and the diagram runs the arm-only torque
-    # law that meets the base's motion as a measured disturbance.
+    # "pseudo_inverse", the task through the kinematic J+ = J^T (J J^T)^-1 instead of Jbar,
+    # which weights a metre of base travel like a radian of a joint and ignores the inertia
+    # (the same singularity bound, on S J J^T S), the posture still through the paper's N
+    # (through I - J+ J the base would follow its ellipse only a third as far, and the
+    # variant would shrink the disturbance instead of changing the task's inverse);
+    # "none", uncoordinated: the base gets only its posture velocity (its path), no task
+    # term, and the diagram runs the arm-only torque law that meets the base's motion as a
+    # measured disturbance.
     base_inverse: str = rng("dynamically_consistent", choices=BASE_INVERSES)
 
 
@@ -104,14 +107,11 @@ def posture_velocity(q: np.ndarray, posture: np.ndarray) -> np.ndarray:
     return (k > 0.0) * posture[p["v_d"]] - k * (q - posture[p["q_d"]])
 
 
-def pseudo_inverse_terms(
-    J: np.ndarray, *, eig_floor: float, length_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(J+, I - J+ J)``: the kinematic pseudo-inverse in place of ``(Jbar, N)``. It is
-    ``Jbar`` with the identity for the inertia, so the same singularity bound applies and
-    J+ is exact (``J^T (J J^T)^-1``) wherever that bound is not active."""
-    terms = osf_terms(np.eye(J.shape[1]), J, eig_floor=eig_floor, length_m=length_m)
-    return terms.Jbar, terms.N
+def pseudo_inverse(J: np.ndarray, *, eig_floor: float, length_m: float) -> np.ndarray:
+    """``J+``, the kinematic pseudo-inverse, in place of ``Jbar``: ``Jbar`` with the identity
+    for the inertia, so the same singularity bound applies and J+ is exact
+    (``J^T (J J^T)^-1``) wherever that bound is not active."""
+    return osf_terms(np.eye(J.shape[1]), J, eig_floor=eig_floor, length_m=length_m).Jbar
 
 
 DIAGNOSTICS = [
@@ -242,7 +242,7 @@ class NullSpaceVelocityController(LeafSystem):
             N = tick[_TICK["N"]].reshape(NUM_JOINTS, NUM_JOINTS)
             q_offset = float(np.abs(q - tick[_TICK["q"]]).max())
             if self._config.base_inverse == "pseudo_inverse":
-                Jbar, N = self._pseudo_inverse(tick[_TICK["J"]].reshape(TASK_DIM, NUM_JOINTS))
+                Jbar = self._pseudo_inverse(tick[_TICK["J"]].reshape(TASK_DIM, NUM_JOINTS))
             return p_WT, R_WT, Jbar, N, 1.0, q_offset, False
         plant, scratch = self._plant, self._scratch
         plant.SetPositions(scratch, q)
@@ -264,11 +264,11 @@ class NullSpaceVelocityController(LeafSystem):
         )
         Jbar, N = terms.Jbar, terms.N
         if self._config.base_inverse == "pseudo_inverse":
-            Jbar, N = self._pseudo_inverse(J)
+            Jbar = self._pseudo_inverse(J)
         return (X_WT.translation(), X_WT.rotation().matrix(), Jbar, N, 0.0, 0.0, terms.floored)
 
-    def _pseudo_inverse(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return pseudo_inverse_terms(
+    def _pseudo_inverse(self, J: np.ndarray) -> np.ndarray:
+        return pseudo_inverse(
             J, eig_floor=1.0 / self._config.max_task_mass_kg, length_m=self._config.task_length_m
         )
 

@@ -425,7 +425,7 @@ class PostureConfig(Config, prefix="posture"):
     k_facing: float = rng(1.0, **_WEIGHT)
     # Weight on base x and y about q_d in facing mode, 1/s, in [0, 1e3] (0: the base free,
     # as in the paper). Facing fixes only one of the null space's three directions; with
-    # nothing on the other two the base wanders (polish_moving, k_anchor 0: 8 cm in 75 s,
+    # nothing on the other two the base wanders (polish_moving, k_anchor 0: 11 cm in 75 s,
     # until joint 5 reaches its stop). A weak anchor, well below the stroke's frequencies,
     # holds it: the heavy base takes almost all of a base-joint term through N, unlike an
     # arm-joint one.

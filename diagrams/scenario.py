@@ -254,6 +254,14 @@ class Scenario(Config):
                 f"coverage.enabled needs a workpiece to map: scene {' or '.join(WORKPIECES)}, "
                 f"got scene {self.scene!r}"
             )
+        comp = self.friction_compensation
+        if self.velocity.base_inverse == "none" and comp.joint and comp.use_command:
+            # The uncoordinated scheme sends the arm no velocity command, so a feed-forward
+            # that follows the command would silently be off.
+            raise ValueError(
+                "friction_compensation.use_command needs the velocity controller's arm "
+                "command: not with velocity.base_inverse=none (set use_command=false)"
+            )
         drive, link = self.base_drive, self.link
         if drive.enabled:
             # The disturbance is sampled at the plant's step (add_base_disturbance).

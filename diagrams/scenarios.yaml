@@ -223,8 +223,9 @@ polish_moving:
     # turns +-6 deg and moves 3 cm for a force error maximum 1.93 N against 1.78 N (10:
     # 2.05 N, 20: 2.37 N). Ours, not the paper's: a weak anchor on the base's x, y
     # (k_anchor 0.1/s, a 10 s time constant, slower than every stroke). Without it the base
-    # wanders about 1 mm/s until joint 5 reaches its stop at 79 s and the arm flips
-    # (README, "Faults"); with it the base stays within 1.5 cm over 100 s.
+    # wanders about 1.4 mm/s (11 cm from its start by 75 s) until joint 5 reaches its stop
+    # at 79 s and the arm flips (README, "Faults"); with it the base stays within 3.7 cm of
+    # its start over 100 s, 1.9 cm of that in the first 4 s (the facing term's turn).
     mode: facing
     k_facing: 5.0
     k_anchor: 0.1

@@ -78,7 +78,8 @@ def _cell(stat: dict) -> str:
 
 def markdown_table(plan: StudyPlan, summary: list[dict], scenario: str, metrics: list[str]) -> str:
     """The scenario's table: one row per variant and grid point, mean ± standard deviation
-    over the seeds of each metric, and how many runs ended ok."""
+    over the seeds of each metric (with ``(n=K)`` where only K of the runs that ended ok
+    have a value), and how many runs ended ok."""
     keys = list(plan.grid)
     header = [*(["variant"] if plan.variants else []), *keys, "ok/runs", *metrics]
     lines = ["| " + " | ".join(header) + " |"]
@@ -90,7 +91,12 @@ def markdown_table(plan: StudyPlan, summary: list[dict], scenario: str, metrics:
         cells = [entry["variant"]] if plan.variants else []
         cells += [value_text(entry["point"][k]) for k in keys]
         cells.append(f"{entry['ok']}/{entry['runs']}")
-        cells += [_cell(entry["metrics"][m]) for m in metrics]
+        # A metric with fewer values than runs that ended ok (null in some) says how many.
+        cells += [
+            _cell(entry["metrics"][m])
+            + (f" (n={n})" if 0 < (n := entry["metrics"][m]["n"]) < entry["ok"] else "")
+            for m in metrics
+        ]
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return "\n".join(lines)
 

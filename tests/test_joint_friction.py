@@ -181,19 +181,27 @@ def test_the_station_applies_friction_only_when_enabled():
     assert make_station(with_friction).HasSubsystemNamed("joint_friction") is True
 
 
-@pytest.mark.parametrize("spread", [0.0, 0.3])
-def test_float_path_is_the_friction_law(spread):
+@pytest.mark.parametrize(
+    "spread, shape",
+    [
+        (0.0, {}),
+        (0.3, {}),
+        (0.2, {"scale": 2.5, "stiction_ratio": 1.8, "stribeck_velocity_radps": 0.1}),
+        (0.2, {"smoothing_radps": 0.2}),
+    ],
+)
+def test_float_path_is_the_friction_law(spread, shape):
     """The output (computed on Python floats for speed) is ``_arm_torque``, the numpy law
     that friction_torque defines, to 1e-12 relative, at random speeds through the
     smoothing, breakaway and Coulomb ranges, both signs, with and without mismatch."""
     from mobile_osf.diagrams.joint_friction import _arm_torque
 
-    config = ArmFrictionConfig(enabled=True, mismatch_spread=spread)
+    config = ArmFrictionConfig(enabled=True, mismatch_spread=spread, **shape)
     dut = JointFriction(config)
     rng = np.random.default_rng(7)
     for scale in (1e-3, 0.05, 0.3, 3.0):
         v = scale * rng.standard_normal(6)
         expected = _arm_torque(v, config.friction_model(), dut.factors)
-        force = _force(v, mismatch_spread=spread)
+        force = _force(v, mismatch_spread=spread, **shape)
         np.testing.assert_array_equal(force[:3], 0.0)
         np.testing.assert_allclose(force[3:], expected, rtol=1e-12, atol=1e-15)

@@ -350,8 +350,9 @@ def test_pseudo_inverse_command_is_the_minimum_norm_solution(controller_plant, f
     """base_inverse=pseudo_inverse: with no posture, dq = pinv(J) dx, the least-norm joint
     velocity that realises the twist (J dq = dx, dq in the row space of J), where the
     paper's Jbar gives another solution of J dq = dx; with a posture, J dq still equals
-    the twist and the posture moves through the orthogonal projector I - J+ J. Computed here
-    or from an OSF tick alike (the tick's J is used, not its Jbar)."""
+    the twist and the posture moves through the paper's dynamically consistent N, exactly
+    as under Jbar (only the task's inverse changes). Computed here or from an OSF tick alike
+    (the tick's J is used, not its Jbar)."""
     p_WT, R_WT, J, M = kinematics(controller_plant, Q0)
     V_WD = np.array([0.1, -0.2, 0.05, 0.03, -0.04, 0.02])
     task = dataclasses.replace(TaskReferenceValue.hold(p_WT, R_WT), V_WD=V_WD).pack()
@@ -371,10 +372,18 @@ def test_pseudo_inverse_command_is_the_minimum_norm_solution(controller_plant, f
         dut, state=state_at(Q0), task=task, posture_vector=posture(q_d=q_d, k=k), **extra
     )
     assert_allclose(J @ moved, V_WD, rtol=0, atol=ATOL)
-    dq0 = k * (q_d - Q0)
-    projector = np.eye(9) - np.linalg.pinv(J) @ J
-    assert_allclose(moved - dq, projector @ dq0, rtol=0, atol=ATOL)
+    paper_moved, _, _ = tick(
+        make_dut(controller_plant),
+        state=state_at(Q0),
+        task=task,
+        posture_vector=posture(q_d=q_d, k=k),
+        **extra,
+    )
+    assert_allclose(moved - dq, paper_moved - paper, rtol=0, atol=ATOL)
     assert (moved - dq)[:2] @ (q_d - Q0)[:2] > 0.0
+    # Not the orthogonal projector: the base follows its posture almost whole.
+    projector = np.eye(9) - np.linalg.pinv(J) @ J
+    assert np.abs((moved - dq) - projector @ (k * (q_d - Q0))).max() > 1e-2
 
 
 def test_no_base_inverse_gives_the_base_its_posture_path_alone(controller_plant):
@@ -414,3 +423,20 @@ def test_no_base_inverse_runs_the_arm_only_torque_law():
         build_scenario("free_motion_high", overrides=["velocity.base_inverse=pseudo_inverse"])
     )
     assert arm_only_law(build_scenario("force_stationary"))
+
+
+def test_uncoordinated_scheme_refuses_a_feed_forward_on_the_arm_command():
+    """base_inverse=none sends the arm no velocity command: a joint feed-forward that would
+    follow it is refused, naming the field, instead of silently doing nothing."""
+    from mobile_osf.diagrams.run import build_scenario
+    from mobile_osf.diagrams.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match="friction_compensation.use_command"):
+        build_scenario(
+            "free_motion_high",
+            overrides=["velocity.base_inverse=none", "friction_compensation.use_command=true"],
+        )
+    build_scenario(
+        "free_motion_high",
+        overrides=["velocity.base_inverse=none", "friction_compensation.use_command=false"],
+    )

@@ -218,6 +218,14 @@ def test_payload_error_adds_mass_at_the_tools_com(sim_plant, payload):
     )
     tool = model.plant.GetBodyByName("tool")
     assert tool.get_mass(model.context) == pytest.approx(1.5 + payload, rel=1e-15)
+    chassis = model.plant.GetBodyByName("chassis")
+    true_chassis = plant.GetBodyByName("chassis").default_spatial_inertia()
+    assert chassis.get_mass(model.context) == true_chassis.get_mass()
+    assert_allclose(
+        chassis.CalcSpatialInertiaInBodyFrame(model.context).CopyToFullMatrix6(),
+        true_chassis.CopyToFullMatrix6(),
+        atol=1e-12,
+    )
     ctrl_context = model.context.Clone()
     rng = np.random.default_rng(SEED + 3)
     for _ in range(3):

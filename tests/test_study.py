@@ -100,7 +100,8 @@ def test_a_study_on_two_workers_writes_every_run_and_the_tables(studied):
             if r["point"][KEY] == period
         ]
         assert stat["n"] == 2 and stat["mean"] == pytest.approx(np.mean(speeds))
-        assert stat["std"] is not None and stat["min"] <= stat["mean"] <= stat["max"]
+        assert stat["std"] == pytest.approx(np.std(speeds, ddof=1))
+        assert stat["min"] == min(speeds) and stat["max"] == max(speeds)
     assert summary[5]["mean"] > summary[10]["mean"]  # the faster ellipse drives faster
 
 

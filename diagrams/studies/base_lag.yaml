@@ -13,3 +13,4 @@ metrics:
   - motion_error_true_max_m
   - force_error_true_rms_N
   - force_error_true_max_N
+  - contact_lost_true_s

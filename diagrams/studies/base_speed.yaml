@@ -15,5 +15,6 @@ metrics:
   - position_error_max_m.x
   - force_error_true_rms_N
   - force_error_true_max_N
+  - contact_lost_true_s
   - base_speed_max_mps
 marks: [10, 30]
