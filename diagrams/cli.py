@@ -607,6 +607,18 @@ def _check_executor(
         )
 
 
+def _study_run_done(i: int, total: int, spec, row: dict) -> None:
+    """A finished study run's line, then its warnings (as ``run`` prints them)."""
+    from mobile_osf.diagrams.study import run_line
+
+    print(run_line(i, total, spec, row), flush=True)
+    if row.get("metrics"):
+        from pydrake.common.yaml import yaml_load_typed
+
+        scenario = yaml_load_typed(schema=Scenario, data=spec.settings)
+        _warn_after_run(scenario, row["metrics"], spec.label)
+
+
 def study(
     *,
     name: str,
@@ -623,7 +635,7 @@ def study(
     ``out_dir/study-NAME/runs/`` as it lands (``resume``: those already there are
     skipped), then study.json, study.csv, study.md and a PNG per scenario. Exit 1 when a
     run did not end ok, 130 when interrupted (the finished runs stay; --resume goes on)."""
-    from mobile_osf.diagrams.study import plan_study, run_line, run_study
+    from mobile_osf.diagrams.study import plan_study, run_study
     from mobile_osf.diagrams.study_report import (
         markdown_table,
         shown_metrics,
@@ -639,6 +651,7 @@ def study(
     args = [PROG, "study", name, *(f"--set={t}" for t in overrides)]
     args += [f"--workers={workers}"] if workers else []
     args += [f"--scheduler={scheduler}"] if scheduler else []
+    args += [f"--out={out_dir}"] if str(out_dir) != "out" else []
     with contextlib.ExitStack() as stack:
         with _checking_input():  # a scheduler that cannot be reached is bad input
             pool = stack.enter_context(executor(workers=workers, scheduler=scheduler))
@@ -652,7 +665,7 @@ def study(
             pool=pool,
             resume=resume,
             progress=not quiet,
-            on_run=lambda *args: print(run_line(*args), flush=True),
+            on_run=lambda *done: _study_run_done(*done),
         )
     files = write_outputs(plan, result, folder, shlex.join(args))
     summary = summarize(plan, result.rows)
@@ -663,7 +676,7 @@ def study(
     if result.interrupted:
         print(
             f"{PROG}: study {plan.name} interrupted: {len(result.rows)} of {len(plan.runs)} runs "
-            f"written; {PROG} study {name} --resume runs the rest",
+            f"written; {shlex.join([*args, '--resume'])} runs the rest",
             file=sys.stderr,
         )
         return 130

@@ -142,18 +142,37 @@ def has_force_task(task) -> bool:
 def run_warnings(scenario: Scenario, metrics: dict, label: str | None = None) -> list[str]:
     """What a finished run (its scenario, metrics.json and ``label``, default its name)
     should say on stderr although its status is ok: a force task whose pad never touched
-    the surface."""
-    if (
-        metrics.get("status") == "ok"
-        and has_force_task(scenario.task)
-        and metrics.get("first_contact_s") is None
-    ):
-        return [
-            f"{label or scenario.name}: the pad never touched the surface in "
-            f"{scenario.duration_s:g} s (first_contact_s is null): the force task never "
-            "started and its force metrics are empty"
-        ]
-    return []
+    the surface, by the controller's flag or in truth (the plant's contact force below
+    0.1 N for most of the force window: the flag read something else as contact), and
+    commands past a joint's effort limit."""
+    if metrics.get("status") != "ok":
+        return []
+    name = label or scenario.name
+    warnings = []
+    first = metrics.get("first_contact_s")
+    if has_force_task(scenario.task) and first is None:
+        warnings.append(
+            f"{name}: the pad never touched the surface in {scenario.duration_s:g} s "
+            "(first_contact_s is null): the force task never started and its force metrics "
+            "are empty"
+        )
+    elif has_force_task(scenario.task):
+        window = scenario.duration_s - first - scenario.metrics.settle_s
+        lost = metrics.get("contact_lost_true_s")
+        if window > 0 and lost is not None and lost > 0.5 * window:
+            warnings.append(
+                f"{name}: the controller read contact from {first:g} s but the plant's "
+                f"contact force was below 0.1 N for {lost:g} s of the {window:g} s force "
+                "window (contact_lost_true_s): its force metrics measure no contact"
+            )
+    peaks = metrics.get("torque_peak_fraction") or []
+    if peaks and max(peaks) > 1.0:
+        joint = int(np.argmax(peaks)) + 1
+        warnings.append(
+            f"{name}: the commanded torque reached {max(peaks):.2f}x joint {joint}'s effort "
+            "limit (torque_peak_fraction; applied torques are clipped at the limit)"
+        )
+    return warnings
 
 
 class _Progress:

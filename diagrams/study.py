@@ -31,6 +31,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import socket
 import sys
 import time
@@ -530,15 +531,23 @@ def executor(*, workers: int | None = None, scheduler: str | None = None) -> Ite
             where = f"the dask scheduler at {scheduler} ({count} workers when it started)"
         else:
             count = workers or default_workers()
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=count,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
+            # Ctrl-C in a terminal reaches the whole process group: the local nannies and
+            # workers are started with SIGINT ignored (inherited; Python then installs no
+            # handler of its own), so only this process stops and cancels the runs,
+            # instead of every worker printing its own traceback.
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = stack.enter_context(
+                    LocalCluster(
+                        n_workers=count,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=logging.ERROR,
+                    )
                 )
-            )
+            finally:
+                signal.signal(signal.SIGINT, previous)
             client = stack.enter_context(Client(cluster))
             where = f"a dask LocalCluster of {count} single-threaded worker processes"
         yield Executor(submit=lambda specs: _on_dask(client, specs), workers=count, where=where)

@@ -184,7 +184,7 @@ def _plot_lines(ax, plan: StudyPlan, entries: list[dict], spec: str) -> None:
     if not numeric:
         texts = [value_text(v) for v in xs_all]
         ax.set_xticks(range(len(texts)), texts, rotation=30 if len(texts) > 4 else 0)
-    ax.set_xlabel(first + (" (dotted: the paper's points)" if plan.marks and numeric else ""))
+    ax.set_xlabel(first + (" (dotted: the study's marks)" if plan.marks and numeric else ""))
     if ax.get_legend_handles_labels()[1]:
         ax.legend(fontsize=7)
 

@@ -262,3 +262,30 @@ def test_usage_errors_are_one_line_too(args, expected):
     lines = result.stderr.splitlines()
     assert len(lines) == 1, result.stderr
     assert expected in lines[0]
+
+
+def _metrics(**values):
+    base = {
+        "status": "ok",
+        "first_contact_s": 1.0,
+        "contact_lost_true_s": 0.0,
+        "torque_peak_fraction": [0.4] * 6,
+    }
+    return {**base, **values}
+
+
+def test_a_false_contact_and_a_torque_past_its_limit_are_warnings():
+    """run_warnings, on a force scenario's metrics: none for a good run; the plant's contact
+    force below 0.1 N for over half the force window (the controller's flag read something
+    else as contact) is one line naming the times; a command past a joint's limit is one
+    line naming the joint; a run that stopped says nothing more (its status says it)."""
+    from mobile_osf.diagrams.run import build_scenario, run_warnings
+
+    scenario = build_scenario("polish_moving", duration_s=12.0)  # force window 10 s
+    assert run_warnings(scenario, _metrics()) == []
+    assert run_warnings(scenario, _metrics(contact_lost_true_s=4.0)) == []
+    (false_contact,) = run_warnings(scenario, _metrics(contact_lost_true_s=9.5))
+    assert "below 0.1 N for 9.5 s of the 10 s force window" in false_contact
+    (torque,) = run_warnings(scenario, _metrics(torque_peak_fraction=[0.4, 0.3, 2.5, 0, 0, 0]))
+    assert "2.50x joint 3's effort limit" in torque
+    assert run_warnings(scenario, _metrics(status="stopped", contact_lost_true_s=9.5)) == []
