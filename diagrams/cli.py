@@ -905,7 +905,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--replay", action="store_true", help="also save a Meshcat replay, DIR/NAME/replay.html"
     )
-    p.add_argument("--no-figure", dest="figure", action="store_false", help="skip figure.png")
+    p.add_argument(
+        "--no-figure",
+        dest="figure",
+        action="store_false",
+        help="skip figure.png (and coverage.png)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = commands.add_parser(

@@ -131,6 +131,17 @@ def setting_warnings(scenario: Scenario) -> list[str]:
             f"still_base_law={scenario.still_base_law} has no effect with move_base true (a "
             "moving base always runs the 9-joint law); it applies only with move_base false"
         )
+    if scenario.posture.k_anchor != 0.0 and scenario.posture.mode != "facing":
+        warnings.append(
+            f"posture.k_anchor={scenario.posture.k_anchor:g} has no effect in posture mode "
+            f"{scenario.posture.mode!r}; it applies only in facing mode"
+        )
+    if scenario.coverage.enabled and scenario.coverage.period_s < scenario.plant.time_step:
+        warnings.append(
+            f"coverage.period_s={scenario.coverage.period_s:g} is shorter than the plant's "
+            f"step ({scenario.plant.time_step:g} s): the map reads each contact result "
+            "more than once, at more cost and no more detail"
+        )
     return warnings
 
 

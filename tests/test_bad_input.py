@@ -289,3 +289,22 @@ def test_a_false_contact_and_a_torque_past_its_limit_are_warnings():
     (torque,) = run_warnings(scenario, _metrics(torque_peak_fraction=[0.4, 0.3, 2.5, 0, 0, 0]))
     assert "2.50x joint 3's effort limit" in torque
     assert run_warnings(scenario, _metrics(status="stopped", contact_lost_true_s=9.5)) == []
+
+
+def test_settings_that_do_nothing_here_are_warnings():
+    """k_anchor outside facing mode, and a map updated faster than the plant steps, are
+    valid but do nothing more: one warning line each, none for the built-in scenarios."""
+    from mobile_osf.diagrams.run import build_scenario, setting_warnings
+
+    assert setting_warnings(build_scenario("polish_moving")) == []
+    assert setting_warnings(build_scenario("free_motion_high")) == []
+    (anchor,) = setting_warnings(
+        build_scenario("free_motion_high", overrides=["posture.k_anchor=0.5"])
+    )
+    assert "posture.k_anchor=0.5 has no effect in posture mode 'ellipse'" in anchor
+    (period,) = setting_warnings(
+        build_scenario(
+            "polish_moving", overrides=["coverage.enabled=true", "coverage.period_s=0.0005"]
+        )
+    )
+    assert "coverage.period_s=0.0005 is shorter than the plant's step" in period
