@@ -25,6 +25,7 @@ from mobile_osf.controllers.layouts import (
     TaskReference,
     TaskReferenceValue,
 )
+from mobile_osf.controllers.path_trajectory import PathSample, PathTrajectory
 
 # Index of the first arm joint (PUMA joint 1, the paper's "joint 4") in q.
 _FIRST_ARM_JOINT = 3
@@ -194,6 +195,12 @@ class TaskReferenceSource(LeafSystem):
     ``force_setpoint``, :mod:`mobile_osf.diagrams.faults`): inside the window the setpoint
     on ``wrench_axis_F`` is ``value`` instead of the square wave's (a planned lift-off with
     a value of the opposite sign, or a setpoint the arm cannot reach).
+
+    ``path``: a planned path (:mod:`mobile_osf.controllers.path_trajectory`) the desired
+    x-y follows instead of ``p0_W``'s, the sinusoids riding on it; its yaw turns the
+    orientation about world Z (the base's heading turns the same way; the nominal tool Z
+    must then be along world +-Z, so it is ``R0 Rz(+-yaw)``, the yaw sinusoid added) and
+    its setpoint (a planned lift-off's negative one) replaces the square wave's.
     """
 
     def __init__(
@@ -201,9 +208,20 @@ class TaskReferenceSource(LeafSystem):
         config: TaskConfig,
         *,
         setpoint_windows: tuple[tuple[float, float, float], ...] = (),
+        path: PathTrajectory | None = None,
     ) -> None:
         super().__init__()
         self._config = config.validate()
+        self._path = path
+        # The path's yaw is about world Z: about the nominal tool Z with the sign of its
+        # world-z component (tool Z down, the default: the opposite sense).
+        z0_z = RollPitchYaw(np.array(config.rpy0_W, float)).ToRotationMatrix().matrix()[2, 2]
+        if path is not None and abs(abs(z0_z) - 1.0) > 1e-9:
+            raise ValueError(
+                "task.rpy0_W must point tool Z along world +-Z to follow a path (its yaw is "
+                f"about world Z), got tool Z's world z component {z0_z!r}"
+            )
+        self._path_yaw_sign = 1.0 if z0_z > 0 else -1.0
         c = config
         values = [float(v) for _, _, v in setpoint_windows]
         if not all(math.isfinite(v) for v in values):
@@ -255,6 +273,7 @@ class TaskReferenceSource(LeafSystem):
             and c.yaw_amplitude_rad == 0.0
             and c.force_high_N == c.force_low_N
             and not self._setpoint_spans
+            and path is None
         )
         self._task_reference_port = self.DeclareVectorOutputPort(
             name="task_reference",
@@ -289,13 +308,24 @@ class TaskReferenceSource(LeafSystem):
         psi = dpsi = ddpsi = 0.0
         if tau > 0.0 and c.yaw_amplitude_rad != 0.0:
             psi, dpsi, ddpsi = self._yaw(tau, s, ds, dds)
+        sample = None
+        if self._path is not None:
+            sample = self._path.sample(t)
+            for i in range(2):
+                p_WD[i] += sample.pad[i] - self._p0_l[i]
+                v_WD[i] += sample.pad_v[i]
+                a_WD[i] += sample.pad_a[i]
+            sign = self._path_yaw_sign
+            psi += sign * sample.yaw[0]
+            dpsi += sign * sample.yaw[1]
+            ddpsi += sign * sample.yaw[2]
         Rz = _rz(math.cos(psi), math.sin(psi))
         # The rotation axis (nominal tool Z) is fixed in world, so w = z0 dpsi exactly.
         V_WD = np.concatenate([self._z0_W * dpsi, v_WD])
         A_WD = np.concatenate([self._z0_W * ddpsi, a_WD])
 
         wrench_d_F = np.zeros(_WRENCH_AXES)
-        wrench_d_F[c.wrench_axis_F] = self._setpoint(t, tau)
+        wrench_d_F[c.wrench_axis_F] = self._setpoint(t, tau, sample)
         return TaskReferenceValue(
             p_WD=p_WD,
             R_WD=self._R0 @ Rz,
@@ -317,13 +347,15 @@ class TaskReferenceSource(LeafSystem):
         ddg = -(self._yaw_omega**2) * g
         return s * g, ds * g + s * dg, dds * g + 2.0 * ds * dg + s * ddg
 
-    def _setpoint(self, t: float, tau: float) -> float:
+    def _setpoint(self, t: float, tau: float, sample: PathSample | None = None) -> float:
         """The force setpoint at time ``t`` (``tau`` after start_s): an injected window's
-        value, else the square wave's."""
+        value, else the path's (``sample``, the path at ``t``), else the square wave's."""
         if self._setpoint_spans:
             i = time_windows.active(t, self._setpoint_spans)
             if i >= 0:
                 return self._setpoint_values[i]
+        if sample is not None:
+            return sample.force_N
         return force_setpoint(self._config, tau)
 
     @property
@@ -355,16 +387,30 @@ class TaskReferenceSource(LeafSystem):
                     p[i] += s * f
                     v[i] += ds * f + s * df
                     a[i] += dds * f + two_ds * df + s * ddf
-        dpsi = ddpsi = 0.0
+        psi = dpsi = ddpsi = 0.0
         R = self._R_still_l
-        if tau > 0.0 and c.yaw_amplitude_rad != 0.0:
+        yawing = tau > 0.0 and c.yaw_amplitude_rad != 0.0
+        if yawing:
             psi, dpsi, ddpsi = self._yaw(tau, s, ds, dds)
+        sample = None
+        if self._path is not None:
+            sample = self._path.sample(t)
+            for i in range(2):
+                p[i] += sample.pad[i] - self._p0_l[i]
+                v[i] += sample.pad_v[i]
+                a[i] += sample.pad_a[i]
+            sign = self._path_yaw_sign
+            psi += sign * sample.yaw[0]
+            dpsi += sign * sample.yaw[1]
+            ddpsi += sign * sample.yaw[2]
+            yawing = True
+        if yawing:
             R = (self._R0 @ _rz(math.cos(psi), math.sin(psi))).reshape(9).tolist()
         z0, z1, z2 = self._z0_l
         tail = self._tail_high
-        if c.force_high_N != c.force_low_N or self._setpoint_spans:
+        if c.force_high_N != c.force_low_N or self._setpoint_spans or sample is not None:
             tail = list(tail)
-            tail[3 + c.wrench_axis_F] = self._setpoint(t, tau)
+            tail[3 + c.wrench_axis_F] = self._setpoint(t, tau, sample)
         return np.array(
             [
                 *p,
@@ -382,7 +428,7 @@ class TaskReferenceSource(LeafSystem):
 # ---------------------------------------------------------------------------------------
 # Posture reference.
 
-POSTURE_MODES = ("none", "hold", "ellipse", "facing", "ellipse_facing")
+POSTURE_MODES = ("none", "hold", "ellipse", "facing", "ellipse_facing", "path_facing")
 
 
 _WEIGHT = {"low": 0.0, "high": 1e3, "unit": "1/s"}
@@ -405,11 +451,18 @@ class PostureConfig(Config, prefix="posture"):
     - ``ellipse_facing``: both: ``k_base`` on x, y along the ellipse (a back-and-forth line
       with ``ellipse_minor_m = 0``) and ``k_facing`` on ``q[3]``, the base's yaw left to the
       facing term. It carries the arm along a long surface while the base faces the tool.
+    - ``path_facing``: as ``ellipse_facing`` with ``q_d[0:2]`` (and its feed-forward) on a
+      planned base path (the scenario's ``path`` section: beside each stroke of a coverage
+      path, around the part between its halves) instead of the ellipse, and ``k_theta`` on
+      the base's heading towards ``q_d[2]`` plus the path's tool yaw (the base turns with
+      the tool around the part's end; facing alone, through the null space, lags it by
+      over a radian at 0.15 m/s and winds the wrist to its limits).
 
     Each field's range is declared beside it; ``validate(prefix)`` checks them.
     """
 
-    # One of "none", "hold", "ellipse", "facing", "ellipse_facing".
+    # One of "none", "hold", "ellipse", "facing", "ellipse_facing", "path_facing" (this
+    # needs path.enabled).
     mode: str = rng("none", choices=POSTURE_MODES)
     # Posture target [x m, y m, theta rad, q1..q6 rad], 9 values in [-100, 100]; in ellipse
     # mode q_d[0:2] is the ellipse's start point.
@@ -419,7 +472,7 @@ class PostureConfig(Config, prefix="posture"):
     # Weight on base x and y (hold, ellipse), 1/s, in [0, 1e3] (a weight past the 200 Hz
     # velocity loop's rate only makes it ring).
     k_base: float = rng(2.0, **_WEIGHT)
-    # Weight on base theta (hold, ellipse), 1/s, in [0, 1e3].
+    # Weight on base theta (hold, ellipse, path_facing), 1/s, in [0, 1e3].
     k_theta: float = rng(0.0, **_WEIGHT)
     # Weight on q[3] (facing), 1/s, in [0, 1e3].
     k_facing: float = rng(1.0, **_WEIGHT)
@@ -462,6 +515,11 @@ def posture_weights(config: PostureConfig) -> np.ndarray:
         k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
     elif config.mode == "ellipse_facing":
         k[0:2] = config.k_base
+        k[_FIRST_ARM_JOINT] = config.k_facing
+        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+    elif config.mode == "path_facing":
+        k[0:2] = config.k_base
+        k[2] = config.k_theta
         k[_FIRST_ARM_JOINT] = config.k_facing
         k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
     return k
@@ -515,16 +573,23 @@ class PostureReferenceSource(LeafSystem):
     its time derivative ``v_d`` (9; the ellipse's feed-forward, zero otherwise) and the
     weights ``k`` (9, 1/s). No state: the output depends on time only (on nothing when
     :attr:`is_constant`), and equals ``value(t)`` bit for bit.
+
+    ``base_path``: the planned path whose base x-y the ``path_facing`` mode follows (needed
+    by that mode, unused by the others).
     """
 
-    def __init__(self, config: PostureConfig) -> None:
+    def __init__(self, config: PostureConfig, *, base_path: PathTrajectory | None = None) -> None:
         super().__init__()
         self._config = config.validate()
+        if config.mode == "path_facing" and base_path is None:
+            raise ValueError("posture.mode path_facing needs a base path (path.enabled)")
+        self._base_path = base_path if config.mode == "path_facing" else None
         self._q_d = np.array(config.q_d, dtype=float)
         self._k = posture_weights(config)
         self._slices = PostureReference.slices()
-        # Only the ellipse modes move; the others are a constant, computed once per context.
-        self._moving = config.mode in ("ellipse", "ellipse_facing")
+        # Only the ellipse and path modes move; the others are a constant, computed once
+        # per context.
+        self._moving = config.mode in ("ellipse", "ellipse_facing", "path_facing")
         self._still = None if self._moving else self.value(0.0)
         # The port's hot path, _vector: value(t) on Python floats (bit-identical).
         self._q_d_tail = self._q_d[2:].tolist()
@@ -553,7 +618,13 @@ class PostureReferenceSource(LeafSystem):
         q_d = out[self._slices["q_d"]]
         v_d = out[self._slices["v_d"]]
         q_d[:] = self._q_d
-        if self._config.mode in ("ellipse", "ellipse_facing"):
+        if self._base_path is not None:
+            sample = self._base_path.sample(t)
+            q_d[0:2] = sample.base
+            v_d[0:2] = sample.base_v
+            q_d[2] += sample.yaw[0]
+            v_d[2] = sample.yaw[1]
+        elif self._config.mode in ("ellipse", "ellipse_facing"):
             p, v, _ = ellipse_base_xy(self._config, t)
             q_d[0:2] = p
             v_d[0:2] = v
@@ -562,8 +633,8 @@ class PostureReferenceSource(LeafSystem):
 
     @property
     def is_constant(self) -> bool:
-        """True when the posture does not change with time (every mode but the ellipses):
-        its port is then computed once per context."""
+        """True when the posture does not change with time (every mode but the ellipses and
+        the path): its port is then computed once per context."""
         return not self._moving
 
     def _vector(self, t: float) -> np.ndarray:
@@ -572,6 +643,19 @@ class PostureReferenceSource(LeafSystem):
         computed."""
         if not self._moving:
             return self._still.copy()
+        if self._base_path is not None:
+            sample = self._base_path.sample(t)
+            return np.array(
+                [
+                    *sample.base,
+                    self._q_d_tail[0] + sample.yaw[0],
+                    *self._q_d_tail[1:],
+                    *sample.base_v,
+                    sample.yaw[1],
+                    *self._v_d_tail[1:],
+                    *self._k_l,
+                ]
+            )
         config = self._config
         a, b = self._half_major, self._half_minor
         phi, dphi, _ = ellipse_phase(config, t)

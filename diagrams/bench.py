@@ -42,7 +42,7 @@ from pydrake.systems.framework import Context, LeafSystem, PortDataType
 
 from mobile_osf.diagrams.environment import machine
 from mobile_osf.diagrams.experiment import Experiment, initialize_context, make_experiment
-from mobile_osf.diagrams.run import build_scenario, scenario_names
+from mobile_osf.diagrams.run import batch_scenario_names, build_scenario
 from mobile_osf.diagrams.station import (
     contact_summary,
     make_controller_plant,
@@ -700,7 +700,7 @@ def run_bench(
     """Measures ``names`` (all scenarios if empty), one fresh process each, one after the
     other; writes ``out_dir/bench.json`` (unless None) and returns its content."""
     settings.validate()
-    names = list(dict.fromkeys(names)) or scenario_names()
+    names = list(dict.fromkeys(names)) or batch_scenario_names()
     for name in names:
         build_scenario(name)  # an unknown name fails here, before anything runs
     records = []

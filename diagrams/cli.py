@@ -30,6 +30,7 @@ from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.graph import RENDERED_FORMATS, write_graph
 from mobile_osf.diagrams.run import (
     RunResult,
+    batch_scenario_names,
     build_scenario,
     run,
     run_warnings,
@@ -60,6 +61,9 @@ DESCRIPTIONS = {
     "(Jbar dx and the facing potential on PUMA joint 1, the paper's eq. 9)",
     "polish_sweep": "ours, not the paper's: polishing along a scripted 1 m sweep of the "
     "canopy, the base driven along it through the null space and facing the tool",
+    "polish_canopy": "ours, not the paper's: polishing the whole canopy along a coverage path "
+    "planned from its footprint, the base carrying the arm beside the strokes and around the "
+    "canopy (long: make canopy)",
 }
 
 # The key metrics `run` prints after a run (metrics.json holds them all).
@@ -231,6 +235,12 @@ def print_summary(result: RunResult) -> None:
             values = [v for v in value or [] if v is not None]
             value = max(values) if values else None
         rows.append((label, _fmt(value)))
+    # Only where they apply: the map (coverage.enabled) and the planned path.
+    for key in ("coverage_fraction", "dose_cv", "planned_liftoffs", "contact_lost_s"):
+        if metrics.get(key) is not None and (
+            key != "contact_lost_s" or result.scenario.path.enabled
+        ):
+            rows.append((key, _fmt(metrics[key])))
     width = max(len(label) for label, _ in rows)
     for label, text in rows:
         print(f"  {label:<{width}}  {text}")
@@ -410,7 +420,7 @@ def reproduce(
                 )
             return value
 
-        names = list(dict.fromkeys(only)) if only else scenario_names()
+        names = list(dict.fromkeys(only)) if only else batch_scenario_names()
         plan = []  # (profile, scenario)
         # Each still-base run again under the 9-joint law, named FULL_LAW_RUNS[n].
         runs = [(n, n, []) for n in names]
@@ -520,7 +530,7 @@ def bench(
     )
 
     with _checking_input():
-        names = list(dict.fromkeys(only)) if only else scenario_names()
+        names = list(dict.fromkeys(only)) if only else batch_scenario_names()
         for n in names:
             build_scenario(n)
         _check_out_folder(out_dir)

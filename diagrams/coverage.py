@@ -11,11 +11,16 @@ cell's area measured on the surface and its normal's tilt from vertical.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from mobile_osf.controllers.checks import Config, rng
+from mobile_osf.controllers.path_trajectory import (
+    PathSegment,
+    PathTrajectory,
+    travel_time,
+)
 
 FOOTPRINT_SHAPES = ("ellipse", "rectangle")
 STROKE_AXES = ("x", "y")
@@ -58,6 +63,12 @@ class CoveragePathConfig(Config, prefix="coverage_path"):
     # How far inside the footprint's edge a stroke ends, m, in [0, 10]: 0 runs the pad's
     # centre to the edge (the pad reaches half its width beyond a stroke's end).
     edge_margin_m: float = rng(0.0, low=0, high=10, unit="m")
+    # The strokes are laid over the footprint shrunk by this on every side, m, in [0, 10]
+    # (an ellipse: both radii less it; a rectangle: each side): on a dome the outermost
+    # strokes and the strokes' ends then stay off the steep rim, which edge_margin_m alone
+    # (a shorter chord) does not do for the strokes near the sides. Less than half the
+    # footprint's smaller size.
+    inset_m: float = rng(0.0, low=0, high=10, unit="m")
     # True: the pad lifts off between strokes (a planned lift-off, counted); False: it
     # stays on the surface through the turn to the next stroke.
     lift_between_strokes: bool = True
@@ -138,7 +149,12 @@ def plan_coverage_path(footprint: PartFootprint, config: CoveragePathConfig) -> 
     config.validate()
     along = 0 if config.stroke_axis == "x" else 1
     across = 1 - along
-    half = 0.5 * np.asarray(footprint.size_m, float)
+    half = 0.5 * np.asarray(footprint.size_m, float) - config.inset_m
+    if not (half > 0).all():
+        raise ValueError(
+            f"coverage_path.inset_m must be below half the footprint's smaller size "
+            f"({0.5 * min(footprint.size_m):g} m), got {config.inset_m!r}"
+        )
     center = np.asarray(footprint.center_W, float)
     offsets = _stroke_offsets(2.0 * half[across], config.spacing_m)
     z_air = footprint.height_m[1] + config.clearance_m
@@ -182,6 +198,204 @@ def plan_coverage_path(footprint: PartFootprint, config: CoveragePathConfig) -> 
         stroke=np.array(strokes, dtype=int),
         spacing_m=config.spacing_m,
     )
+
+
+# ---------------------------------------------------------------------------------------
+# The plan in time: the task's path and the base's (controllers/path_trajectory.py).
+
+
+@dataclass(kw_only=True)
+class PathConfig(Config, prefix="path"):
+    """A coverage path for the task to follow and the base to carry the arm along
+    (``task`` and ``posture.mode: path_facing``): planned from ``footprint`` by ``plan``,
+    timed by the speeds below, started at ``task.start_s`` with a lead-in on the surface
+    from ``task.p0_W``'s x-y (where the pad lands) to the first stroke's start. The base
+    keeps ``base_standoff_m`` beside each
+    stroke, on the footprint's near side; with ``two_sided`` the strokes beyond the
+    footprint's centre line are polished from the far side, the base driving around the
+    nearer end between the halves while the pad is lifted off (a planned lift-off)."""
+
+    # True: the task follows the planned path (with the task's sinusoids riding on it);
+    # False: no path.
+    enabled: bool = False
+    footprint: PartFootprint = field(default_factory=PartFootprint)
+    plan: CoveragePathConfig = field(default_factory=CoveragePathConfig)
+    # The pad's cruise speed along a stroke, m/s, in (0, 1].
+    stroke_speed_mps: float = rng(0.05, low=0, low_open=True, high=1, unit="m/s")
+    # The pad's cruise speed on turns and transfers, m/s, in (0, 1].
+    move_speed_mps: float = rng(0.05, low=0, low_open=True, high=1, unit="m/s")
+    # The base's cruise speed around the part's end between the halves, m/s, in (0, 1.5]
+    # (the XR4000's software cap).
+    base_speed_mps: float = rng(0.15, low=0, low_open=True, high=1.5, unit="m/s")
+    # Each segment's speed ramps in and out over this (quintic smoothstep), s, in (0, 60]:
+    # the peak acceleration is 1.875 x speed / ramp_s.
+    ramp_s: float = rng(1.0, low=0, low_open=True, high=60, unit="s")
+    # A planned lift-off: the setpoint is liftoff_N for lift_s before the transfer (out of
+    # contact the approach backs away at its speed, 1.5 cm/s on paper), N, in [-100, 0).
+    liftoff_N: float = rng(-5.0, low=-100, high=0, high_open=True, unit="N")
+    # How long the pad backs away before the transfer starts, s, in [0, 60].
+    lift_s: float = rng(2.0, low=0, high=60, unit="s")
+    # The setpoint during the transfer, N, in [-100, 0]: 0 holds the height the lift
+    # reached (out of contact the approach moves along the setpoint's sign, and 0 has
+    # none); liftoff_N would keep backing away, 22 cm over a 15 s transfer, and the landing
+    # would then take as long.
+    transfer_N: float = rng(0.0, low=-100, high=0, unit="N")
+    # After the transfer the setpoint is back and the pad approaches; the next stroke
+    # starts this much later, s, in [0, 600] (enough for the approach to come back down
+    # the lift's height plus any difference in the surface's height, at task approach
+    # speed, or the stroke starts in the air).
+    land_s: float = rng(6.0, low=0, high=600, unit="s")
+    # The base's horizontal distance from the stroke it carries the arm along, m, in
+    # [0, 5] (0.64: about the middle of the PUMA's reach on the canopy, README).
+    base_standoff_m: float = rng(0.64, low=0, high=5, unit="m")
+    # True: the half of the strokes beyond the footprint's centre line is polished from the
+    # far side (the base drives around); False: all from the near side (-y for strokes
+    # along x, -x for strokes along y).
+    two_sided: bool = True
+    # True: the pad lifts off while the base drives around between the halves (a planned
+    # lift-off); False: it stays on the surface (a turn, at the stroke setpoint), turning
+    # about its own axis as the base goes around. Out of contact the moment axes only damp
+    # their rotation, and over a 15 s drive around the end the wrist drifts until the arm
+    # flips (README, "The whole canopy").
+    lift_at_side_change: bool = True
+
+    def _cross_checks(self) -> None:
+        if not self.plan.inset_m < 0.5 * min(self.footprint.size_m):
+            raise ValueError(
+                f"plan.inset_m must be below half the footprint's smaller size "
+                f"({0.5 * min(self.footprint.size_m):g} m), got {self.plan.inset_m!r}"
+            )
+
+
+def _stroke_side(path: CoveragePath, footprint: PartFootprint, config: PathConfig) -> list[int]:
+    """Per stroke, the side of the footprint the base stands on: -1 (the near side, lower
+    across coordinate) or +1."""
+    across = 1 if config.plan.stroke_axis == "x" else 0
+    sides = []
+    for a, _ in path.strokes_xy():
+        far = config.two_sided and a[across] > footprint.center_W[across] + 1e-9
+        sides.append(1 if far else -1)
+    return sides
+
+
+def path_trajectory(
+    config: PathConfig,
+    *,
+    start_s: float,
+    force_N: float,
+    start_xy: tuple[float, float] | None = None,
+    yaw0_rad: float = 0.0,
+) -> tuple[PathTrajectory, CoveragePath]:
+    """The coverage path of ``config`` in time, from ``start_s``, with the stroke setpoint
+    ``force_N``, and the plan it flies. With ``start_xy`` (where the task lands, e.g. on
+    the crown: a pad held level lands badly on a steep flank) a lead-in on the surface
+    (kind ``turn``) takes the pad from there to the first stroke's start, the base beside
+    it. Strokes and turns keep ``force_N``; a junction
+    between strokes from different sides becomes a planned lift-off (lift, transfer with
+    the base around the nearer end, land) whatever ``plan.lift_between_strokes`` says,
+    and the tool's yaw turns by pi with the base (the arm then works mirrored). The base
+    target is the stroke's along-track position, ``base_standoff_m`` beside the stroke."""
+    config.validate()
+    footprint, plan_config = config.footprint, config.plan
+    path = plan_coverage_path(footprint, plan_config)
+    along = 0 if plan_config.stroke_axis == "x" else 1
+    across = 1 - along
+    sides = _stroke_side(path, footprint, config)
+    xy = path.waypoints_W[:, :2]
+
+    def base_for(point: np.ndarray, side: int) -> tuple[float, float]:
+        b = np.array(point, float)
+        b[across] += side * config.base_standoff_m
+        return float(b[0]), float(b[1])
+
+    def yaw_for(side: int) -> float:
+        return yaw0_rad + (0.0 if side < 0 else math.pi)
+
+    segments: list[PathSegment] = []
+    t = float(start_s)
+    ramp = config.ramp_s
+    side0 = sides[0]
+
+    def add(kind, pad_a, pad_b, side_a, side_b, force, duration, ramp_s, arc_x=0.0, yaw_b=None):
+        nonlocal t
+        segments.append(
+            PathSegment(
+                kind=kind,
+                t0_s=t,
+                duration_s=duration,
+                ramp_s=ramp_s,
+                pad_a=(float(pad_a[0]), float(pad_a[1])),
+                pad_b=(float(pad_b[0]), float(pad_b[1])),
+                yaw_a=yaw_for(side_a),
+                yaw_b=yaw_for(side_b) if yaw_b is None else yaw_b,
+                base_a=base_for(pad_a, side_a),
+                base_b=base_for(pad_b, side_b),
+                force_N=force,
+                arc_x=arc_x,
+            )
+        )
+        t += duration
+
+    if start_xy is not None:
+        lead = np.asarray(start_xy, float)
+        T, r = travel_time(float(np.linalg.norm(xy[0] - lead)), config.move_speed_mps, ramp)
+        if T > 0.0:
+            add("turn", lead, xy[0], side0, side0, force_N, T, r)
+
+    def _around_the_end(a, b, side_a, side_b, d):
+        """(duration, ramp, arc_x, yaw_b) of the pad's move from a to b with the base going
+        from side_a's to side_b's, around the nearer end of the footprint when they
+        differ: as far past the pad's along-track position as it stands beside a stroke."""
+        T, r = travel_time(d, config.move_speed_mps, ramp)
+        if side_a == side_b:
+            return T, r, 0.0, None
+        toward = 1.0 if a[along] >= footprint.center_W[along] else -1.0
+        arc_x = toward * config.base_standoff_m if along == 0 else 0.0
+        base_a, base_b = np.array(base_for(a, side_a)), np.array(base_for(b, side_b))
+        semi = 0.5 * float(np.linalg.norm(base_b - base_a))
+        arc_len = math.pi * math.sqrt(0.5 * (semi**2 + config.base_standoff_m**2))
+        T_base, r_base = travel_time(arc_len, config.base_speed_mps, ramp)
+        if T_base > T:
+            T, r = T_base, r_base
+        # The yaw follows the base's heading around the end: +pi counter-clockwise.
+        ccw = (toward > 0) == (side_b > side_a)
+        return T, r, arc_x, yaw_for(side_a) + (math.pi if ccw else -math.pi)
+
+    n = len(path.kind)
+    i = 0
+    while i < n:
+        kind = path.kind[i]
+        if kind == "stroke":
+            k = path.stroke[i]
+            d = float(np.linalg.norm(xy[i + 1] - xy[i]))
+            T, r = travel_time(d, config.stroke_speed_mps, ramp)
+            add("stroke", xy[i], xy[i + 1], sides[k], sides[k], force_N, T, r)
+            i += 1
+            continue
+        # A junction: the segments up to the next stroke.
+        j = i
+        while path.kind[j] != "stroke":
+            j += 1
+        a, b = xy[i], xy[j]
+        side_a, side_b = sides[path.stroke[i - 1]], sides[path.stroke[j]]
+        change = side_a != side_b
+        lift = plan_config.lift_between_strokes or (change and config.lift_at_side_change)
+        d = float(np.linalg.norm(b - a))
+        if not lift and not change:
+            T, r = travel_time(d, config.move_speed_mps, ramp)
+            add("turn", a, b, side_a, side_b, force_N, T, r)
+        elif not lift:
+            T, r, arc_x, yaw_b = _around_the_end(a, b, side_a, side_b, d)
+            add("turn", a, b, side_a, side_b, force_N, T, r, arc_x, yaw_b)
+        else:
+            add("lift", a, a, side_a, side_a, config.liftoff_N, config.lift_s, 0.0)
+            T, r, arc_x, yaw_b = _around_the_end(a, b, side_a, side_b, d)
+            add("transfer", a, b, side_a, side_b, config.transfer_N, T, r, arc_x, yaw_b)
+            # The land keeps the transfer's yaw: it and the strokes' yaw_for(side) differ
+            # by 0 or 2 pi, the same orientation R0 Rz(yaw).
+            add("land", b, b, side_b, side_b, force_N, config.land_s, 0.0, yaw_b=yaw_b)
+        i = j
+    return PathTrajectory(segments), path
 
 
 # ---------------------------------------------------------------------------------------

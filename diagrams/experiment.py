@@ -34,7 +34,12 @@ from mobile_osf.diagrams.ik import solve_tool_pose
 from mobile_osf.diagrams.network_link import BaseStatePredictor, NetworkLink
 from mobile_osf.diagrams.odometry import Odometry
 from mobile_osf.diagrams.polishing_dose import add_polishing_dose
-from mobile_osf.diagrams.scenario import Scenario, ScenarioError, validate_scenario
+from mobile_osf.diagrams.scenario import (
+    Scenario,
+    ScenarioError,
+    scenario_path,
+    validate_scenario,
+)
 from mobile_osf.diagrams.station import make_controller_plant, make_station, station_plant
 from mobile_osf.models import NUM_JOINTS
 
@@ -339,11 +344,17 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
     velocity = builder.AddNamedSystem(
         "null_space_velocity_controller", NullSpaceVelocityController(model, scenario.velocity)
     )
+    planned = scenario_path(scenario)
+    trajectory = planned[0] if planned is not None else None
     task = builder.AddNamedSystem(
         "task_reference",
-        TaskReferenceSource(scenario.task, setpoint_windows=faults.valued("force_setpoint")),
+        TaskReferenceSource(
+            scenario.task, setpoint_windows=faults.valued("force_setpoint"), path=trajectory
+        ),
     )
-    posture = builder.AddNamedSystem("posture_reference", PostureReferenceSource(scenario.posture))
+    posture = builder.AddNamedSystem(
+        "posture_reference", PostureReferenceSource(scenario.posture, base_path=trajectory)
+    )
 
     builder.Connect(
         station.GetOutputPort("reaction_forces"), sensor.GetInputPort("reaction_forces")

@@ -35,7 +35,13 @@ from mobile_osf.diagrams.experiment import (
 from mobile_osf.diagrams.faults import fault_metrics
 from mobile_osf.diagrams.graph import write_graph
 from mobile_osf.diagrams.polishing_dose import CoverageMap, read_coverage_map, show_coverage_map
-from mobile_osf.diagrams.scenario import Layer, Scenario, ScenarioError, load_layers
+from mobile_osf.diagrams.scenario import (
+    Layer,
+    Scenario,
+    ScenarioError,
+    load_layers,
+    scenario_path,
+)
 from mobile_osf.diagrams.step_response import (
     mean_step_settle_s,
     setpoint_switches,
@@ -49,6 +55,17 @@ SCENARIOS_FILE = Path(__file__).resolve().parent / "scenarios.yaml"
 def scenario_names() -> list[str]:
     """Names of the built-in scenarios, in file order."""
     return list(yaml_load(filename=str(SCENARIOS_FILE)).keys())
+
+
+LONG_SCENARIOS = ("polish_canopy",)
+"""Built-in scenarios too long for ``reproduce`` and ``bench`` by default (each has its own
+make target; name them with ``--only`` to include them)."""
+
+
+def batch_scenario_names() -> list[str]:
+    """The built-in scenarios ``reproduce`` and ``bench`` run by default: all but
+    :data:`LONG_SCENARIOS`."""
+    return [n for n in scenario_names() if n not in LONG_SCENARIOS]
 
 
 # A number in exponent notation that YAML 1.1 reads as text (1e9, 1.0e-3, 2E5: it needs a
@@ -303,20 +320,50 @@ ground truth, independent of the controller's contact_off_N)."""
 
 
 def released_times(
-    t: np.ndarray, true_normal_N: np.ndarray, first_contact_s: float, t0: float
+    t: np.ndarray,
+    true_normal_N: np.ndarray,
+    first_contact_s: float,
+    t0: float,
+    exclude: np.ndarray | None = None,
 ) -> tuple[float, float]:
     """(contact_lost_true_s, landing_bounce_s): the time the pad is off the surface for
     real, its exact normal force below TRUE_CONTACT_N whatever the controller's (filtered,
     hysteretic) flag says, from t0 (first contact + settle_s, the force windows' start) to
     the end; and the same between first contact and t0 (the landing's bounce). Each sample
-    counts the time since the one before."""
+    counts the time since the one before; samples where ``exclude`` is True (planned
+    lift-offs) do not count."""
     dt = np.diff(t, prepend=t[0])
     released = np.abs(true_normal_N) < TRUE_CONTACT_N
+    if exclude is not None:
+        released &= ~exclude
     window = t >= t0
     after_contact = t >= first_contact_s
     return float(np.sum(dt[window & released])), float(
         np.sum(dt[after_contact & ~window & released])
     )
+
+
+def planned_liftoff_windows(
+    scenario: Scenario, t: np.ndarray, in_contact: np.ndarray
+) -> tuple[list[tuple[float, float]], np.ndarray]:
+    """The planned lift-offs of ``scenario.path`` that started in the run: each from its
+    lift's start to the first contact after its transfer (the run's end if none) plus
+    ``metrics.settle_s``; and the mask of the samples inside any of them (all False
+    without a path)."""
+    mask = np.zeros(t.shape, bool)
+    planned = scenario_path(scenario)
+    if planned is None or not t.size:
+        return [], mask
+    out = []
+    for start, end in planned[0].windows(("lift", "transfer")):
+        if start > t[-1]:
+            break
+        after = np.flatnonzero((t >= end) & in_contact)
+        landed = float(t[after[0]]) if after.size else float(t[-1])
+        stop = landed + scenario.metrics.settle_s
+        out.append((float(start), stop))
+        mask |= (t >= start) & (t < stop)
+    return out, mask
 
 
 def compute_metrics(
@@ -342,6 +389,7 @@ def compute_metrics(
     in_contact = diag[ix["in_contact"]] > 0.5
     touched = np.flatnonzero(in_contact) if has_force else np.array([0])
     first_contact_s = float(t[touched[0]]) if has_force and touched.size else None
+    liftoffs, planned_off = planned_liftoff_windows(scenario, t, in_contact)
 
     # Motion metrics: after settle_s (counted from first contact when there is a force task).
     # The errors the robot measures (the controller's own, from what it reads: encoders and
@@ -407,7 +455,7 @@ def compute_metrics(
         desired = ref[s["wrench_d_F"]][axis]
         error = measured - desired
         switches = setpoint_switches(desired)
-        steady = window & in_contact
+        steady = window & in_contact & ~planned_off
         for k in switches:
             steady &= ~((t >= t[k]) & (t < t[k] + scenario.metrics.switch_settle_s))
         after_contact = t >= first_contact_s
@@ -420,7 +468,7 @@ def compute_metrics(
         if (mask[:2] < 0.5).any() and steady.any():
             moment_max = [float(np.abs(moments_F[i, steady]).max()) for i in range(2)]
         dt = np.diff(t, prepend=t[0])
-        contact_lost_s = float(np.sum(dt[after_contact & ~in_contact]))
+        contact_lost_s = float(np.sum(dt[after_contact & ~in_contact & ~planned_off]))
         # Step responses: every switch from settle_s after first contact, no window cut.
         step = dict(
             t=t, desired=desired, switches=switches, t_start=t0,
@@ -443,7 +491,7 @@ def compute_metrics(
                 force["force_error_true_rms_N"] = float(np.sqrt(np.mean(e**2)))
                 force["force_error_true_p95_N"] = float(np.percentile(e, 95))
             contact_lost_true_s, landing_bounce_s = released_times(
-                t, true_force_F[axis - 3], first_contact_s, t0
+                t, true_force_F[axis - 3], first_contact_s, t0, planned_off
             )
             overshoot, settle_s = step_response_metrics(force=true_force_F[axis - 3], **step)
             force["force_step_overshoot_true_fraction"] = overshoot
@@ -519,6 +567,8 @@ def compute_metrics(
         "dose_cv": covered.get("dose_cv"),
         "contact_lost_s": contact_lost_s,
         "contact_lost_true_s": contact_lost_true_s,
+        "planned_liftoffs": len(liftoffs) if scenario.path.enabled else None,
+        "planned_liftoff_windows_s": [list(w) for w in liftoffs] if scenario.path.enabled else None,
         "landing_bounce_s": landing_bounce_s,
         "faults": faults,
         "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
@@ -584,7 +634,14 @@ def run(
 
                 plot_run(experiment, logs, metrics, staging / "figure.png")
                 if coverage is not None:
-                    plot_coverage(experiment, logs, coverage, staging / "coverage.png")
+                    planned = scenario_path(experiment.scenario)
+                    plot_coverage(
+                        experiment,
+                        logs,
+                        coverage,
+                        staging / "coverage.png",
+                        planned=planned[1] if planned is not None else None,
+                    )
             if replay:
                 (staging / "replay.html").write_text(meshcat.StaticHtml())
             if target.exists():

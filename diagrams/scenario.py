@@ -39,6 +39,7 @@ from mobile_osf.controllers.null_space_velocity_controller import VelocityContro
 from mobile_osf.controllers.osf_torque_controller import FrictionCompensationConfig, OsfGains
 from mobile_osf.controllers.references import PostureConfig, TaskConfig
 from mobile_osf.diagrams.base_drive import BaseDriveConfig
+from mobile_osf.diagrams.coverage import PathConfig, path_trajectory
 from mobile_osf.diagrams.encoders import EncoderConfig
 from mobile_osf.diagrams.faults import FaultsConfig, check_fault_hardware
 from mobile_osf.diagrams.joint_friction import ArmFrictionConfig
@@ -245,10 +246,16 @@ class Scenario(Config):
     faults: FaultsConfig = field(default_factory=FaultsConfig)
     # The polished-area map (diagrams/polishing_dose.py); off by default.
     coverage: CoverageConfig = field(default_factory=CoverageConfig)
+    # A planned coverage path the task follows and the base carries the arm along
+    # (diagrams/coverage.py); off by default.
+    path: PathConfig = field(default_factory=PathConfig)
 
     def _cross_checks(self) -> None:
         """The rules between sections (each field already in its range)."""
         check_fault_hardware(self)
+        if self.posture.mode == "path_facing" and not self.path.enabled:
+            raise ValueError("posture.mode path_facing needs path.enabled true")
+
         if self.coverage.enabled and self.scene not in WORKPIECES:
             raise ValueError(
                 f"coverage.enabled needs a workpiece to map: scene {' or '.join(WORKPIECES)}, "
@@ -285,6 +292,21 @@ class Scenario(Config):
                     f"base_drive.limp_timeout_s must be > {gap:g} s (the longest gap between "
                     f"commands on a healthy link), got {timeout!r}"
                 )
+
+
+def scenario_path(scenario: Scenario):
+    """``(PathTrajectory, CoveragePath)`` of ``scenario.path``: from ``task.start_s``, led
+    in from ``task.p0_W``'s x-y (where the pad lands), the strokes at
+    ``task.force_high_N``; None when the path is off."""
+    if not scenario.path.enabled:
+        return None
+    task = scenario.task
+    return path_trajectory(
+        scenario.path,
+        start_s=task.start_s,
+        force_N=task.force_high_N,
+        start_xy=(task.p0_W[0], task.p0_W[1]),
+    )
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

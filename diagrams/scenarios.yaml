@@ -286,3 +286,67 @@ polish_sweep:
   metrics:
     settle_s: 1.0
     switch_settle_s: 0.5
+
+polish_canopy:
+  # Ours (issue 14): polishing the whole canopy along a coverage path planned from its
+  # footprint and height range only (diagrams/coverage.py), with the base carrying the arm
+  # beside each stroke and around the canopy's end between the two halves (README).
+  name: polish_canopy
+  scene: canopy
+  duration_s: 232.0
+  q0: [0.0, -0.64, 1.5707963267948966, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
+  solve_q0: true
+  gains:
+    # polish_sweep's (the canopy's force loop, README "The force loop").
+    kp_force: 0.1
+    ki_force: 3.0
+    kv_force: 60.0
+  task:
+    # The pad lands on the crown, then the path leads it to the first stroke; +-3 cm
+    # polishing strokes across the path (3 s) ride on it.
+    p0_W: [0.0, 0.0, 0.86]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    sine2_amplitude_W: [0.0, 0.03, 0.0]
+    sine2_period_s: 3.0
+    start_s: 2.0
+    ramp_s: 2.0
+  posture:
+    # The base follows the planned base path, its heading turning with the tool's yaw
+    # around the canopy's end, and faces the tool.
+    mode: path_facing
+    k_base: 1.0
+    k_theta: 1.0
+    k_facing: 1.0
+  path:
+    enabled: true
+    footprint:
+      # What the planner is told (models/canopy.sdf on its stand): footprint and height.
+      shape: ellipse
+      center_W: [0.0, 0.0]
+      size_m: [2.0, 0.8]
+      height_m: [0.45, 0.85]
+    plan:
+      pad_width_m: 0.10
+      overlap_m: 0.02
+      stroke_axis: x
+      inset_m: 0.06
+      lift_between_strokes: false
+    stroke_speed_mps: 0.08
+    move_speed_mps: 0.05
+    base_speed_mps: 0.15
+    base_standoff_m: 0.64
+    two_sided: true
+    # The pad stays on the surface while the base drives around the +X end (lifted off,
+    # the arm flipped during the 15 s drive: README).
+    lift_at_side_change: false
+  coverage:
+    enabled: true
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5

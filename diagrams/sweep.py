@@ -49,7 +49,8 @@ if TYPE_CHECKING:  # study.py imports this module; the engine is imported where 
 MAX_RUNS = 50
 
 # The numeric keys of metrics.json (diagrams/run.py, compute_metrics): None for a number,
-# else the length of the list.
+# else the length of the list (planned_liftoff_windows_s, a list of [start, end] pairs of
+# any length, is not one).
 METRIC_KEYS: dict[str, int | None] = {
     "duration_s": None,
     "settle_s": None,
@@ -79,6 +80,7 @@ METRIC_KEYS: dict[str, int | None] = {
     "dose_cv": None,
     "contact_lost_s": None,
     "contact_lost_true_s": None,
+    "planned_liftoffs": None,
     "landing_bounce_s": None,
     "force_error_true_max_N": None,
     "force_error_true_rms_N": None,

@@ -29,6 +29,7 @@ SCENARIOS = (
     "polish_moving",
     # Ours, not the paper's, listed after them.
     "polish_sweep",
+    "polish_canopy",
 )
 SUBSYSTEMS = (
     "station",
@@ -71,14 +72,14 @@ def test_no_subcommand_is_a_usage_error():
 
 
 def test_list_names_every_scenario():
-    """``list`` prints the six paper experiments, then ours (polish_sweep, described as
-    ours), one line each, with a description."""
+    """``list`` prints the six paper experiments, then ours (polish_sweep and
+    polish_canopy, described as ours), one line each, with a description."""
     result = cli("list")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == list(SCENARIOS)
     assert all(len(line.split()) > 3 for line in lines)
-    assert "ours, not the paper's" in lines[-1]
+    assert all("ours, not the paper's" in line for line in lines[-2:])
 
 
 def test_run_writes_results_and_layers_file_and_overrides(tmp_path):

@@ -16,7 +16,7 @@ import pytest
 from mobile_osf.diagrams.ablation import REMOVED, VARIANTS
 from mobile_osf.diagrams.experiment import LOGGED, make_experiment
 from mobile_osf.diagrams.report import ablation_findings, experiment_checks, write_report
-from mobile_osf.diagrams.run import build_scenario, run, scenario_names
+from mobile_osf.diagrams.run import batch_scenario_names, build_scenario, run, scenario_names
 from mobile_osf.diagrams.scenario import Scenario
 from mobile_osf.diagrams.station import make_controller_plant
 
@@ -31,6 +31,8 @@ PAPERS = (
 # Ours, not the paper's: listed after the paper's six.
 OURS = ("polish_sweep",)
 SCENARIOS = PAPERS + OURS
+# Ours and long (tests/test_path_trajectory.py runs a few seconds of it): not in reproduce.
+LONG = ("polish_canopy",)
 # The keys SPEC section 4 asks of every metrics.json.
 METRIC_KEYS = (
     "scenario",
@@ -81,10 +83,12 @@ def non_finite_leaves(value, path="metrics"):
 
 def test_the_scenarios_are_the_papers_six_then_ours():
     """scenarios.yaml holds exactly the six experiments of SPEC section 4, in order, then
-    ours (polish_sweep), which the report lists as ours."""
+    ours (polish_sweep), which the report lists as ours, then the long polish_canopy, which
+    reproduce leaves out."""
     from mobile_osf.diagrams.report import EXPERIMENTS, PAPER, PAPERS_EXPERIMENTS
 
-    assert scenario_names() == list(SCENARIOS)
+    assert scenario_names() == list(SCENARIOS + LONG)
+    assert batch_scenario_names() == list(SCENARIOS)
     assert PAPERS_EXPERIMENTS == PAPERS and EXPERIMENTS == SCENARIOS
     assert all(PAPER[name].startswith("ours") for name in OURS)
 

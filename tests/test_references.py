@@ -309,26 +309,30 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     return np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
 
 
-def _scenario_configs() -> list[tuple[str, TaskConfig, PostureConfig]]:
+def _scenario_configs() -> list[tuple[str, TaskConfig, PostureConfig, object]]:
     from mobile_osf.diagrams.run import build_scenario, scenario_names
+    from mobile_osf.diagrams.scenario import scenario_path
 
     out = []
     for name in scenario_names():
         scenario = build_scenario(name)
-        out.append((name, scenario.task, scenario.posture))
+        planned = scenario_path(scenario)
+        path = planned[0] if planned is not None else None
+        out.append((name, scenario.task, scenario.posture, path))
     return out
 
 
 HOT_PATH_CONFIGS = [
-    ("lissajous+yaw", lissajous_config(), ellipse_config()),
+    ("lissajous+yaw", lissajous_config(), ellipse_config(), None),
     (
         "square-wave, no ramp",
         lissajous_config(
             motion_mask_F=[1, 1, 1, 1, 1, 0], force_high_N=20.0, force_low_N=-5.0, ramp_s=0.0
         ),
         ellipse_config(mode="ellipse_facing", ramp_s=0.0, ellipse_start_angle_rad=-0.4),
+        None,
     ),
-    ("defaults", TaskConfig(), PostureConfig()),
+    ("defaults", TaskConfig(), PostureConfig(), None),
     *_scenario_configs(),
 ]
 HOT_PATH_TIMES = np.concatenate(
@@ -337,13 +341,17 @@ HOT_PATH_TIMES = np.concatenate(
 
 
 @pytest.mark.parametrize(
-    ("task", "posture"), [c[1:] for c in HOT_PATH_CONFIGS], ids=[c[0] for c in HOT_PATH_CONFIGS]
+    ("task", "posture", "path"),
+    [c[1:] for c in HOT_PATH_CONFIGS],
+    ids=[c[0] for c in HOT_PATH_CONFIGS],
 )
-def test_ports_equal_the_numpy_value_bit_for_bit(task, posture):
+def test_ports_equal_the_numpy_value_bit_for_bit(task, posture, path):
     """What the ports carry (computed on Python floats) is value(t) (the readable numpy
     form) to the last bit, signed zeros included, before, during and after the ramps, for
-    the built-in scenarios' references and configs exercising every branch."""
-    task_dut, posture_dut = TaskReferenceSource(task), PostureReferenceSource(posture)
+    the built-in scenarios' references (with their coverage path, polish_canopy) and
+    configs exercising every branch."""
+    task_dut = TaskReferenceSource(task, path=path)
+    posture_dut = PostureReferenceSource(posture, base_path=path)
     for t in HOT_PATH_TIMES:
         assert _same_bits(task_dut._vector(t), task_dut.value(t).pack()), t
         assert _same_bits(posture_dut._vector(t), posture_dut.value(t)), t

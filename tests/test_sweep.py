@@ -170,8 +170,16 @@ def test_metric_keys_are_those_of_metrics_json(swept):
     lengths (so a --metric is checked before anything runs)."""
     _, _, out = swept
     m = json.loads((out / f"sweep-{NAME}" / f"{KEY}=10" / "metrics.json").read_text())
-    # faults: a structured section (totals and one entry per injected event), like settings.
-    structured = ("scenario", "status", "settings", "environment", "faults")
+    # faults: a structured section (totals and one entry per injected event), like settings;
+    # planned_liftoff_windows_s: a list of [start, end] pairs, as many as the path plans.
+    structured = (
+        "scenario",
+        "status",
+        "settings",
+        "environment",
+        "faults",
+        "planned_liftoff_windows_s",
+    )
     numeric = {k: v for k, v in m.items() if k not in structured}
     assert set(numeric) == set(METRIC_KEYS)
     for key, value in numeric.items():
