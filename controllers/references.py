@@ -311,14 +311,7 @@ class TaskReferenceSource(LeafSystem):
         sample = None
         if self._path is not None:
             sample = self._path.sample(t)
-            for i in range(2):
-                p_WD[i] += sample.pad[i] - self._p0_l[i]
-                v_WD[i] += sample.pad_v[i]
-                a_WD[i] += sample.pad_a[i]
-            sign = self._path_yaw_sign
-            psi += sign * sample.yaw[0]
-            dpsi += sign * sample.yaw[1]
-            ddpsi += sign * sample.yaw[2]
+            psi, dpsi, ddpsi = self._add_path(sample, p_WD, v_WD, a_WD, psi, dpsi, ddpsi)
         Rz = _rz(math.cos(psi), math.sin(psi))
         # The rotation axis (nominal tool Z) is fixed in world, so w = z0 dpsi exactly.
         V_WD = np.concatenate([self._z0_W * dpsi, v_WD])
@@ -336,6 +329,19 @@ class TaskReferenceSource(LeafSystem):
             motion_mask_F=self._motion_mask_F,
             task_frame_is_tool=c.task_frame_is_tool,
         )
+
+    def _add_path(
+        self, sample: PathSample, p, v, a, psi: float, dpsi: float, ddpsi: float
+    ) -> tuple[float, float, float]:
+        """Adds the path's pad offset from p0 and its derivatives to x, y of ``p``, ``v``,
+        ``a`` (in place: arrays or lists) and returns the yaw (psi, dpsi, ddpsi) with the
+        path's heading added: the numpy and the float paths' one copy."""
+        for i in range(2):
+            p[i] += sample.pad[i] - self._p0_l[i]
+            v[i] += sample.pad_v[i]
+            a[i] += sample.pad_a[i]
+        sign = self._path_yaw_sign
+        return psi + sign * sample.yaw[0], dpsi + sign * sample.yaw[1], ddpsi + sign * sample.yaw[2]
 
     def _yaw(self, tau: float, s: float, ds: float, dds: float) -> tuple[float, float, float]:
         """(psi, dpsi/dt, d2psi/dt2) of the yaw sinusoid ``tau`` after start, times the ramp
@@ -395,14 +401,7 @@ class TaskReferenceSource(LeafSystem):
         sample = None
         if self._path is not None:
             sample = self._path.sample(t)
-            for i in range(2):
-                p[i] += sample.pad[i] - self._p0_l[i]
-                v[i] += sample.pad_v[i]
-                a[i] += sample.pad_a[i]
-            sign = self._path_yaw_sign
-            psi += sign * sample.yaw[0]
-            dpsi += sign * sample.yaw[1]
-            ddpsi += sign * sample.yaw[2]
+            psi, dpsi, ddpsi = self._add_path(sample, p, v, a, psi, dpsi, ddpsi)
             yawing = True
         if yawing:
             R = (self._R0 @ _rz(math.cos(psi), math.sin(psi))).reshape(9).tolist()
