@@ -29,6 +29,18 @@ def ik_plant() -> MultibodyPlant:
     return plant
 
 
+def _pad_at(plant, p_W: np.ndarray, z_W: np.ndarray):
+    """The IK program with the pad centre at ``p_W`` (0.1 mm) and its +Z along ``z_W``
+    (1 mrad), joint limits kept: ``(prog, q)``, for the callers to add their own terms."""
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    tool = plant.GetFrameByName("tool_tip")
+    world = plant.world_frame()
+    tol = np.full(3, 1e-4)
+    ik.AddPositionConstraint(tool, np.zeros(3), world, p_W - tol, p_W + tol)
+    ik.AddAngleBetweenVectorsConstraint(tool, [0.0, 0.0, 1.0], world, z_W, 0.0, 1e-3)
+    return ik.get_mutable_prog(), ik.q()
+
+
 def reachable(
     plant: MultibodyPlant,
     p_WT: np.ndarray,
@@ -40,14 +52,7 @@ def reachable(
 ) -> tuple[bool, np.ndarray]:
     """Whether the pad reaches ``p_WT`` with its +Z along ``z_W`` (the inward normal) from
     some base pose with ``side * y >= clearance_y_m`` (joint limits kept); and that q."""
-    ik = InverseKinematics(plant, with_joint_limits=True)
-    tool = plant.GetFrameByName("tool_tip")
-    world = plant.world_frame()
-    tol = np.full(3, 1e-4)
-    ik.AddPositionConstraint(tool, np.zeros(3), world, p_WT - tol, p_WT + tol)
-    ik.AddAngleBetweenVectorsConstraint(tool, [0.0, 0.0, 1.0], world, z_W, 0.0, 1e-3)
-    q = ik.q()
-    prog = ik.get_mutable_prog()
+    prog, q = _pad_at(plant, p_WT, z_W)
     if side < 0:
         prog.AddBoundingBoxConstraint(-100.0, -clearance_y_m, q[1])
     else:
@@ -85,14 +90,7 @@ def reachability_map(grid: DoseGrid, X_WB_translation: np.ndarray) -> np.ndarray
 
 def _base_xy_ik(plant, p_W, z_W, base_xy, guess) -> tuple[bool, np.ndarray]:
     """IK for the pad at ``p_W`` along ``z_W`` with the base's x-y pinned (heading free)."""
-    ik = InverseKinematics(plant, with_joint_limits=True)
-    tool = plant.GetFrameByName("tool_tip")
-    world = plant.world_frame()
-    tol = np.full(3, 1e-4)
-    ik.AddPositionConstraint(tool, np.zeros(3), world, p_W - tol, p_W + tol)
-    ik.AddAngleBetweenVectorsConstraint(tool, [0.0, 0.0, 1.0], world, z_W, 0.0, 1e-3)
-    prog = ik.get_mutable_prog()
-    qv = ik.q()
+    prog, qv = _pad_at(plant, p_W, z_W)
     prog.AddBoundingBoxConstraint(base_xy, base_xy, qv[:2])
     prog.AddQuadraticErrorCost(np.eye(len(guess)), guess, qv)
     prog.SetInitialGuess(qv, guess)
