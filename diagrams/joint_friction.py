@@ -137,6 +137,12 @@ class JointFriction(LeafSystem):
                 strict=True,
             )
         ]
+        # The law's shape: breakaway excess over Coulomb, 1 / Stribeck speed, 1 / smoothing.
+        self._shape = (
+            m.stiction_ratio - 1.0,
+            1.0 / m.stribeck_velocity_radps,
+            1.0 / m.smoothing_radps,
+        )
         self._state_port = self.DeclareVectorInputPort(name="state", size=2 * NUM_JOINTS)
         self.DeclareVectorOutputPort(
             name="generalized_force", size=NUM_JOINTS, calc=self._calc_force
@@ -150,10 +156,7 @@ class JointFriction(LeafSystem):
     def _calc_force(self, context: Context, output: BasicVector) -> None:
         # _arm_torque's arithmetic on floats (tests/test_joint_friction.py: equal to 1e-12).
         v_arm = self._state_port.Eval(context)[NUM_JOINTS + NUM_BASE :].tolist()
-        m = self._model
-        peak = m.stiction_ratio - 1.0
-        inv_vs = 1.0 / m.stribeck_velocity_radps
-        inv_eps = 1.0 / m.smoothing_radps
+        peak, inv_vs, inv_eps = self._shape
         force = [0.0] * NUM_JOINTS
         for j, (v, (sign, c_pos, c_neg, f, b_excess)) in enumerate(
             zip(v_arm, self._joints, strict=True)
