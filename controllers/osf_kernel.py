@@ -87,6 +87,12 @@ _SCALARS = (
     "force_ramp_s",
     "approach_speed_mps",
     "approach_accel_mps2",
+    "search_depth_m",
+    "search_gain",  # osf_torque_controller.SEARCH_GAIN, 1/s
+    "pad_radius_m",
+    "edge_trust",  # osf_torque_controller.EDGE_TRUST
+    "edge_start_m",  # edge_start * pad_radius_m
+    "edge_width_m",  # (edge_end - edge_start) * pad_radius_m
     "null_stiffness",
     "null_damping",
     "joint_ff",  # 1.0: joint friction feed-forward on
@@ -138,6 +144,12 @@ _DEBOUNCE = P["contact_debounce_s"]
 _RAMP = P["force_ramp_s"]
 _APPROACH_SPEED = P["approach_speed_mps"]
 _APPROACH_ACCEL = P["approach_accel_mps2"]
+_SEARCH_DEPTH = P["search_depth_m"]
+_SEARCH_GAIN = P["search_gain"]
+_PAD_RADIUS = P["pad_radius_m"]
+_EDGE_TRUST = P["edge_trust"]
+_EDGE_START = P["edge_start_m"]
+_EDGE_WIDTH = P["edge_width_m"]
 _NULL_K = P["null_stiffness"]
 _NULL_D = P["null_damping"]
 _JOINT_FF = P["joint_ff"]
@@ -166,6 +178,8 @@ def pack_params(
     """The parameter vector of :func:`tick` (validated OsfGains and
     FrictionCompensationConfig, the model's joint damping (9), effort limits (6) and the
     largest torque change per tick (6, inf without a rate limit))."""
+    from mobile_osf.controllers.osf_torque_controller import EDGE_TRUST, SEARCH_GAIN
+
     g, comp, model = gains, compensation, compensation.joint_model
     out = np.zeros(PARAMS_SIZE)
     scalars = {
@@ -183,6 +197,12 @@ def pack_params(
         "force_ramp_s": g.force_ramp_s,
         "approach_speed_mps": g.approach_speed_mps,
         "approach_accel_mps2": g.approach_accel_mps2,
+        "search_depth_m": g.search_depth_m,
+        "search_gain": SEARCH_GAIN,
+        "pad_radius_m": g.pad_radius_m,
+        "edge_trust": EDGE_TRUST,
+        "edge_start_m": g.edge_start * g.pad_radius_m,
+        "edge_width_m": (g.edge_end - g.edge_start) * g.pad_radius_m,
         "null_stiffness": g.null_stiffness,
         "null_damping": g.null_damping,
         "joint_ff": 1.0 if comp.joint else 0.0,
@@ -216,7 +236,7 @@ def pack_params(
     return out
 
 
-NUM_DIAGNOSTICS = 33
+NUM_DIAGNOSTICS = 36
 """len(osf_torque_controller.DIAGNOSTICS); checked there."""
 
 _REF = TaskReference.slices()
@@ -679,6 +699,13 @@ def tick(
     ramp = 1.0
     ramp_start = contact_state[3]
     contact_force = 0.0
+    # The search bound's anchor (OsfTorqueController's contact state [4:11]).
+    anchor = contact_state[4:11].copy()
+    # The edge rule's cut (1 - edge scale), held from the last tick in contact.
+    edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
+    cop = 0.0
+    edge = 1.0
+    bounded = False
     F_force = np.zeros(6)
     F_desired = np.zeros(6)
     wrench_d_F = ref[_R_WRENCH_D : _R_WRENCH_D + 6].copy()
@@ -727,6 +754,37 @@ def tick(
                     wrench_d_F[i] = wrench_d_F[i] * ramp
                 for i in range(6):
                     error_F[i] = wrench_F[i] - wrench_d_F[i] if force_axes[i] else 0.0
+            if in_contact and f_d_norm > 1e-9:
+                # The pressing direction u (world), the anchor, and the centre of
+                # pressure's distance |u x m| / f_n: the edge rule.
+                u = np.zeros(3)
+                for r in range(3):
+                    su = 0.0
+                    for c in range(3):
+                        if translational[3 + c]:
+                            su += R_WF[r, c] * ref[_R_WRENCH_D + 3 + c]
+                    u[r] = su / f_d_norm
+                anchor[0] = 1.0
+                for r in range(3):
+                    anchor[1 + r] = p_WT[r]
+                    anchor[4 + r] = u[r]
+                c0 = u[1] * wrench_W[2] - u[2] * wrench_W[1]
+                c1 = u[2] * wrench_W[0] - u[0] * wrench_W[2]
+                c2 = u[0] * wrench_W[1] - u[1] * wrench_W[0]
+                cop = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / max(contact_force, p[_ON], 1e-3)
+                if p[_PAD_RADIUS] > 0:
+                    # Updated only at a force of at least EDGE_TRUST of the setpoint as
+                    # scaled so far (and contact_on_N), else held.
+                    asked = p[_EDGE_TRUST] * f_d_norm * ramp * (1.0 - edge_cut)
+                    if contact_force >= max(p[_ON], asked):
+                        t = min(1.0, max(0.0, (cop - p[_EDGE_START]) / p[_EDGE_WIDTH]))
+                        edge_cut = t * t * (3.0 - 2.0 * t)
+                    edge = 1.0 - edge_cut
+                    if edge < 1.0:
+                        for i in range(6):
+                            wrench_d_F[i] = wrench_d_F[i] * edge
+                        for i in range(6):
+                            error_F[i] = wrench_F[i] - wrench_d_F[i] if force_axes[i] else 0.0
         # osf.force_pi_step.
         for i in range(6):
             if in_contact:
@@ -748,11 +806,40 @@ def tick(
             # axes hold the reference orientation before first contact, and after a lost
             # contact (ramp_start > 0) only damp their rotation (no snap back).
             held = ramp_start > 0.0
+            v_approach = np.zeros(6)
+            for i in range(3, 6):
+                v_approach[i] = p[_APPROACH_SPEED] * np.sign(wrench_d_F[i])
+            if anchor[0] > 0.5:
+                # The search after a lost contact, bounded to search_depth_m past the
+                # anchor along its direction u; a desired force turned away from u (a
+                # commanded lift-off) clears the anchor.
+                v_W = np.zeros(3)
+                along = 0.0
+                depth = 0.0
+                for r in range(3):
+                    sv = 0.0
+                    for c in range(3):
+                        if translational[3 + c]:
+                            sv += R_WF[r, c] * v_approach[3 + c]
+                    v_W[r] = sv
+                    along += sv * anchor[4 + r]
+                    depth += (p_WT[r] - anchor[1 + r]) * anchor[4 + r]
+                if along < 0.0:
+                    for i in range(7):
+                        anchor[i] = 0.0
+                elif p[_SEARCH_DEPTH] > 0:
+                    allowed = p[_SEARCH_GAIN] * (p[_SEARCH_DEPTH] - depth)
+                    if allowed < along:
+                        bounded = True
+                        for r in range(3):
+                            v_W[r] += (allowed - along) * anchor[4 + r]
+                        for c in range(3):
+                            sv = 0.0
+                            for r in range(3):
+                                sv += R_WF[r, c] * v_W[r]
+                            v_approach[3 + c] = sv
             for i in range(6):
-                v_approach = 0.0
-                if i >= 3:
-                    v_approach = p[_APPROACH_SPEED] * np.sign(wrench_d_F[i])
-                a_approach = -p[_KV_W + i] * (V_F[i] - v_approach)
+                a_approach = -p[_KV_W + i] * (V_F[i] - v_approach[i])
                 if p[_APPROACH_ACCEL] > 0:
                     a_approach = min(max(a_approach, -p[_APPROACH_ACCEL]), p[_APPROACH_ACCEL])
                 F_force_F[i] = a_approach if translational[i] else 0.0
@@ -937,6 +1024,9 @@ def tick(
         d[25 + i] = 1.0 if held[i] else 0.0
     d[31] = 1.0 if accel_clipped else 0.0
     d[32] = ramp
+    d[33] = cop
+    d[34] = edge
+    d[35] = 1.0 if bounded else 0.0
     # The tick (layouts.OsfTick): q, p_WT, R_WT, V_WT, J, Jbar and N over all 9 joints (a
     # locked base gets no share of Jbar or N).
     out = osf_tick
@@ -970,6 +1060,9 @@ def tick(
     contact[1] = 0.0 if in_contact else above_s
     contact[2] = contact_state[2] + period if in_contact else 0.0
     contact[3] = ramp_start
+    for i in range(7):
+        contact[4 + i] = anchor[i]
+    contact[11] = edge_cut if in_contact else 0.0
     for i in range(n):
         gamma[i] = Gamma[i]
 

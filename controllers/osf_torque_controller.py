@@ -76,6 +76,28 @@ class OsfGains(Config, prefix="gains"):
     # speed at once, and the sensor reads the tool's inertia as a contact (on the table at
     # t = 5 ms, 6.5 N in free air at a 0.25 m/s approach, 3.4 N with 10x the force gains).
     approach_accel_mps2: float = rng(0.5, low=0, high=1e3, unit="m/s^2")
+    # After a lost contact the approach searches at most search_depth_m, m, in [0, 1] (0:
+    # no bound), past the pad's last position in contact, along the force it was pressing
+    # with, and then holds there: a pad that slid off an edge stays level with the surface
+    # it left and lands on it again when it comes back, instead of sinking below it and
+    # striking its side. A commanded lift-off (the desired force turned away from the
+    # surface) clears the bound: the reference, not the last contact, then says where the
+    # surface is. The first approach is never bounded.
+    search_depth_m: float = rng(0.003, low=0, high=1, unit="m")
+    # The edge rule. In contact the centre of pressure is estimated from the measured
+    # wrench, r = |u x m| / f_n about tool_tip (u the desired force's direction, f_n the
+    # force along it, at least contact_on_N). As the pad slides over an edge its contact
+    # patch shrinks to a sliver at the rim, and holding the setpoint on it would press the
+    # rigid pad into the edge; so the force setpoint is scaled from 1 at
+    # edge_start * pad_radius_m to 0 at edge_end * pad_radius_m (smoothstep), and contact
+    # is lost at the surface's height. The estimate is updated only at a force of at least
+    # EDGE_TRUST of the setpoint as scaled so far, else held. pad_radius_m, m, in [0, 1]
+    # (0: no edge rule; the polishing tool's pad is 0.05); edge_start < edge_end, each in
+    # (0, 1]. On the canopy the moment loop's transients move the estimate up to 0.63 of
+    # the radius (polish_moving).
+    pad_radius_m: float = rng(0.05, low=0, high=1, unit="m")
+    edge_start: float = rng(0.7, low=0, low_open=True, high=1)
+    edge_end: float = rng(0.9, low=0, low_open=True, high=1)
     # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
     # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
     # torque: it is never applied.
@@ -119,6 +141,10 @@ class OsfGains(Config, prefix="gains"):
 
     def _cross_checks(self) -> None:
         """The rules between fields, after each is in its range."""
+        if self.edge_start >= self.edge_end:
+            raise ValueError(
+                f"edge_start must be < edge_end ({self.edge_end}), got {self.edge_start!r}"
+            )
         if self.contact_off_N > self.contact_on_N:
             raise ValueError(
                 f"contact_off_N must be <= contact_on_N ({self.contact_on_N}), "
@@ -193,8 +219,24 @@ DIAGNOSTICS = (
     # F* was clipped at max_task_accel_mps2; the force setpoint's ramp fraction (0..1).
     "rate_limited", "int_held_mx", "int_held_my", "int_held_mz",
     "int_held_fx", "int_held_fy", "int_held_fz", "accel_clipped", "force_ramp",
+    # The edge rule: the estimated centre of pressure's distance from tool_tip, m (0 out of
+    # contact), and the factor on the force setpoint (1 away from an edge); 1 while the
+    # search after a lost contact is held at its bound (search_depth_m).
+    "cop_m", "edge_scale", "search_bounded",
 )  # fmt: skip
 
+
+CONTACT_STATE_SIZE = 12
+"""The contact state: [in contact, s above contact_on_N, s in contact, ramp start, anchor
+set, anchor position (3), anchor direction (3), 1 - edge scale]."""
+
+EDGE_TRUST = 0.5
+"""The edge rule updates its estimate only at a force of at least this fraction of the
+setpoint as scaled so far (OsfGains.pad_radius_m)."""
+
+SEARCH_GAIN = 20.0
+"""1/s: near its bound the search's speed is this times the depth left (with kv_force 40
+to 80, a critically damped to overdamped stop)."""
 
 COMPILED_ENV = "MOBILE_OSF_COMPILED"
 """Environment variable read by :func:`compiled_default`."""
@@ -311,9 +353,11 @@ class OsfTorqueController(LeafSystem):
         self._tick_index = self.DeclareDiscreteState(OsfTick.size())
         # Force-error integral in the task frame [m; f]; the contact flag, how long the
         # force has been above contact_on_N while out of contact (the debounce), s, and how
-        # long contact has lasted, s, and the force setpoint's ramp start (a fraction of it).
+        # long contact has lasted, s, the force setpoint's ramp start (a fraction of it),
+        # and the search bound's anchor: 1 once set, the pad's last position in contact
+        # (world, m) and the direction its desired force pressed along (world, unit).
         self._integral_index = self.DeclareDiscreteState(6)
-        self._contact_index = self.DeclareDiscreteState(4)
+        self._contact_index = self.DeclareDiscreteState(CONTACT_STATE_SIZE)
         self._gamma_index = self.DeclareDiscreteState(n)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._gains.period_s, offset_sec=0.0, update=self._update
@@ -448,7 +492,9 @@ class OsfTorqueController(LeafSystem):
     def set_in_contact(self, context: Context, seconds: float) -> None:
         """Marks contact as made ``seconds`` ago (e.g. to start a run, or a test, in contact
         past the force ramp)."""
-        context.SetDiscreteState(self._contact_index, np.array([1.0, 0.0, float(seconds), 1.0]))
+        state = np.zeros(CONTACT_STATE_SIZE)
+        state[:4] = [1.0, 0.0, float(seconds), 1.0]
+        context.SetDiscreteState(self._contact_index, state)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         # One tick at 1 kHz, the hot path: the Drake calls here, every number after them in
@@ -579,6 +625,12 @@ class OsfTorqueController(LeafSystem):
         above_s = 0.0
         ramp = 1.0
         ramp_start = contact_state[3]
+        anchor = contact_state[4:11]
+        # The edge rule's cut (1 - edge scale), held from the last tick in contact.
+        edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
+        cop = 0.0
+        edge = 1.0
+        bounded = False
         F_force = self._zero6
         F_desired = self._zero6
         R6_WF = None
@@ -620,6 +672,30 @@ class OsfTorqueController(LeafSystem):
                     ramp = ramp_start + (1.0 - ramp_start) * t * t * (3.0 - 2.0 * t)
                     wrench_d_F = wrench_d_F * ramp
                     error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
+                if in_contact and f_d_norm > 1e-9:
+                    # The pressing direction (world) and, about tool_tip, the centre of
+                    # pressure's distance: the edge rule (OsfGains.pad_radius_m).
+                    u_W = R_WF @ (
+                        np.where(translational[3:], ref[s.wrench_d_F][3:], 0.0) / f_d_norm
+                    )
+                    anchor = np.concatenate([[1.0], p_WT, u_W])
+                    cross = np.cross(u_W, wrench_W[:3])
+                    cop = math.sqrt(float(cross @ cross)) / max(contact_force, g.contact_on_N, 1e-3)
+                    if g.pad_radius_m > 0:
+                        # Updated only while the force is at least EDGE_TRUST of the
+                        # setpoint as scaled so far (and contact_on_N), else held: far
+                        # below it the pad is leaving or landing, and the moment is the
+                        # tool's own inertia and the sensor's lag over a small force.
+                        asked = EDGE_TRUST * f_d_norm * ramp * (1.0 - edge_cut)
+                        if contact_force >= max(g.contact_on_N, asked):
+                            start = g.edge_start * g.pad_radius_m
+                            width = (g.edge_end - g.edge_start) * g.pad_radius_m
+                            t = min(1.0, max(0.0, (cop - start) / width))
+                            edge_cut = t * t * (3.0 - 2.0 * t)
+                        edge = 1.0 - edge_cut
+                        if edge < 1.0:
+                            wrench_d_F = wrench_d_F * edge
+                            error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
             integral = osf.force_pi_step(
                 integral,
                 error_F,
@@ -641,6 +717,22 @@ class OsfTorqueController(LeafSystem):
                 # of snapping back to the reference at the full motion stiffness.
                 v_approach_F = np.zeros(6)
                 v_approach_F[3:] = g.approach_speed_mps * np.sign(wrench_d_F[3:])
+                if anchor[0] > 0.5:
+                    # The search after a lost contact: its speed along the anchor's
+                    # direction u is bounded so that the pad goes at most search_depth_m
+                    # past the anchor; a desired force turned away from u (a commanded
+                    # lift-off) clears the anchor.
+                    u_W = anchor[4:]
+                    v_W = R_WF @ np.where(translational[3:], v_approach_F[3:], 0.0)
+                    along = float(v_W @ u_W)
+                    if along < 0.0:
+                        anchor = np.zeros(7)
+                    elif g.search_depth_m > 0:
+                        depth = float((p_WT - anchor[1:4]) @ u_W)
+                        allowed = SEARCH_GAIN * (g.search_depth_m - depth)
+                        if allowed < along:
+                            bounded = True
+                            v_approach_F[3:] = R_WF.T @ (v_W + (allowed - along) * u_W)
                 rot_axes = force_axes & ~translational
                 a_approach = -self._kv_wrench * (V_F - v_approach_F)
                 if g.approach_accel_mps2 > 0:
@@ -751,7 +843,7 @@ class OsfTorqueController(LeafSystem):
                 self._zero1,
                 [joint_ff, surface_ff, float(rate_limited.sum())],
                 held,
-                [1.0 if accel_clipped else 0.0, ramp],
+                [1.0 if accel_clipped else 0.0, ramp, cop, edge, 1.0 if bounded else 0.0],
             ]
         )
         tick = np.concatenate(
@@ -763,12 +855,18 @@ class OsfTorqueController(LeafSystem):
         discrete_state.set_value(self._integral_index, integral)
         discrete_state.set_value(
             self._contact_index,
-            [
-                1.0 if in_contact else 0.0,
-                0.0 if in_contact else above_s,
-                contact_state[2] + g.period_s if in_contact else 0.0,
-                ramp_start,
-            ],
+            np.concatenate(
+                [
+                    [
+                        1.0 if in_contact else 0.0,
+                        0.0 if in_contact else above_s,
+                        contact_state[2] + g.period_s if in_contact else 0.0,
+                        ramp_start,
+                    ],
+                    anchor,
+                    [edge_cut if in_contact else 0.0],
+                ]
+            ),
         )
         discrete_state.set_value(self._gamma_index, Gamma)
 

@@ -561,6 +561,10 @@ def compute_metrics(
             np.mean(diag[ix["sat1"] : ix["sat6"] + 1].max(axis=0) > 0.5)
         ),
         "singularity_floor_fraction_of_ticks": float(np.mean(diag[ix["floored"]] > 0.5)),
+        # The edge rule cutting the force setpoint, and the search after a lost contact held
+        # at its bound (OsfGains.pad_radius_m, search_depth_m).
+        "edge_rule_fraction_of_ticks": float(np.mean(diag[ix["edge_scale"]][1:] < 1.0)),
+        "search_bounded_fraction_of_ticks": float(np.mean(diag[ix["search_bounded"]] > 0.5)),
         "base_speed_max_mps": float(base_speed.max()),
         "contact_extent_m": contact_extent,
         "coverage_fraction": covered.get("coverage_fraction"),

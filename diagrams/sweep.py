@@ -74,6 +74,8 @@ METRIC_KEYS: dict[str, int | None] = {
     "torque_rate_peak_Nm_per_ms": 6,
     "torque_saturated_fraction_of_ticks": None,
     "singularity_floor_fraction_of_ticks": None,
+    "edge_rule_fraction_of_ticks": None,
+    "search_bounded_fraction_of_ticks": None,
     "base_speed_max_mps": None,
     "contact_extent_m": 2,
     "coverage_fraction": None,

@@ -8,8 +8,7 @@ its X component) within the stated recovery time after the fault ends, and the
 diagnostics or metrics saying what happened. The recovery times stated below are the
 measured ones (2026-12-15, see the report's table) with a margin.
 
-The first tests are the mechanism's parts on their own (no simulation). Two known
-limitations are strict xfails: they pass when the controller is fixed."""
+The first tests are the mechanism's parts on their own (no simulation)."""
 
 import functools
 import math
@@ -352,26 +351,58 @@ def test_lift_off_while_polishing_does_not_throw_the_pad_back():
     assert np.linalg.norm(result.log["contact_force_true_W"][:, lifted], axis=0).max() < 12.0
 
 
+def _tool_height(result: RunResult) -> np.ndarray:
+    """tool_tip's exact height (world z, m) at every logged sample, from the plant's state."""
+    model = make_controller_plant(build_scenario("force_stationary"))
+    context = model.context.Clone()
+    world = model.plant.world_frame()
+    heights = []
+    for x in result.log["state"].T:
+        model.plant.SetPositions(context, x[: model.plant.num_positions()])
+        heights.append(
+            model.plant.CalcRelativeTransform(context, world, model.tool_tip).translation()[2]
+        )
+    return np.array(heights)
+
+
 def test_pad_sliding_off_the_table_edge_is_survived():
     """Over the edge the pad loses contact (the controller's flag says so); nothing goes
-    non-finite and no torque leaves its limits; see the xfail below for the return."""
+    non-finite and no torque leaves its limits. On the way the edge rule sees the centre of
+    pressure reach the pad's rim and takes the setpoint to zero before the contact is lost."""
     result = _case("table_edge")
     _survived(result)
     assert len(_contact_changes(result)) >= 2
     assert result.metrics["contact_lost_s"] > 0.3
     assert max(result.metrics["torque_peak_fraction"]) < 1.0
+    diag = result.log["osf_diagnostics"]
+    going = _window(result, 2.0, 2.6)
+    assert diag[D["edge_scale"]][going].min() == 0.0
+    assert diag[D["edge_scale"]][_window(result, 1.0, 2.0)].min() == 1.0  # not on the table
+    assert result.metrics["edge_rule_fraction_of_ticks"] > 0.0
+    assert result.metrics["search_bounded_fraction_of_ticks"] > 0.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limitation: off the edge the approach seeks the surface downwards "
-    "(1.5 cm/s), so the pad comes back below the table's top, strikes its side (55 N "
-    "sideways) and passes under it: contact is never regained",
-)
 def test_pad_back_over_the_table_makes_contact_again():
+    """Off the edge the search goes at most search_depth_m (3 mm) past the last contact and
+    holds there (it used to go on at 1.5 cm/s, 1.7 cm below the top once the force loop had
+    pressed the pad into the edge, then strike the table's side at 55 N and pass under it).
+    With the edge rule the contact is lost level with the top; coming back, the pad lands on
+    the table (true force under 25 N, sideways under 6 N), holds contact from then on, and
+    was never more than 4 mm below the table's top."""
     result = _case("table_edge")
-    back = _window(result, 4.0, 5.5)
-    assert np.all(result.log["osf_diagnostics"][D["in_contact"]][back] == 1.0)
+    diag = result.log["osf_diagnostics"]
+    in_contact = diag[D["in_contact"]]
+    off = _window(result, 2.6, 3.0)
+    assert np.all(in_contact[off] == 0.0)
+    assert np.all(diag[D["search_bounded"]][_window(result, 2.7, 3.0)] == 1.0)
+    back = _window(result, 3.2, 5.3)
+    assert np.all(in_contact[back] == 1.0)
+    force = result.log["contact_force_true_W"]
+    assert np.abs(force[2]).max() < 25.0
+    assert np.abs(force[:2]).max() < 6.0
+    height = _tool_height(result)
+    top = np.median(height[_window(result, 1.5, 2.0)])  # the pad on the table, 20 N
+    assert top - height.min() < 0.004
 
 
 def test_force_sensor_spike_and_dropout():

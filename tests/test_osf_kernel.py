@@ -137,6 +137,20 @@ def _draw(rng, model, effort):
             rng.choice([0.0, 0.2, 0.6, 1.0], p=[0.4, 0.2, 0.2, 0.2]),
         ]
     )
+    # The search bound's anchor: none, or the last contact a few mm from the tool along a
+    # direction near the desired force's or against it (a commanded lift-off clears it).
+    anchor = np.zeros(7)
+    if rng.random() < 0.6:
+        R_WF = X.rotation().matrix() if ref[s["task_frame_is_tool"]][0] else np.eye(3)
+        f_d = wrench_d[3:] * (mask[3:] < 0.5)
+        u = rng.normal(0.0, 1.0, 3)
+        if np.linalg.norm(f_d) > 0 and rng.random() < 0.7:
+            u = R_WF @ f_d * rng.choice([1.0, -1.0], p=[0.6, 0.4])
+        u /= np.linalg.norm(u)
+        anchor = np.concatenate([[1.0], X.translation() - u * rng.uniform(-0.002, 0.01), u])
+    # The edge rule's cut held from the last tick (read only in contact).
+    cut = rng.choice([0.0, 0.4, 1.0])
+    contact = np.concatenate([contact, anchor, [cut]])
     # The torque applied now: near the command (no limit) or far from it (rate-limited).
     tau_prev = rng.uniform(-0.5, 0.5, 6) * effort
     posture = None
@@ -209,6 +223,9 @@ SEEN = (
     "no_posture",
     "approach_first",
     "approach_after_loss",
+    "edge",
+    "search_bounded",
+    "anchor_cleared",
 )
 
 
@@ -241,6 +258,10 @@ def test_compiled_tick_matches_the_numpy_reference(model, gains, compensation, b
         seen["joint_ff"] |= diag[d("joint_ff_Nm")] > 0
         seen["surface_ff"] |= diag[d("surface_ff_N")] > 0
         seen["posture" if case[6] is not None else "no_posture"] = True
+        seen["edge"] |= diag[d("edge_scale")] < 1
+        seen["search_bounded"] |= diag[d("search_bounded")] == 1
+        contact_after = reference.get_value(pair[0]._contact_index)
+        seen["anchor_cleared"] |= case[4][4] == 1 and contact_after[4] == 0
         mask = case[2][TaskReference.slices()["motion_mask_F"]]
         if diag[d("in_contact")] == 0 and (mask[:3] < 0.5).any() and (mask[3:] < 0.5).any():
             seen["approach_first" if case[4][3] == 0 else "approach_after_loss"] = True

@@ -1,5 +1,7 @@
 """OsfTorqueController on the controller's model at fixed states (no simulator)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
@@ -8,7 +10,9 @@ from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from mobile_osf.controllers import osf
 from mobile_osf.controllers.layouts import PostureReference, TaskReferenceValue
 from mobile_osf.controllers.osf_torque_controller import (
+    CONTACT_STATE_SIZE,
     DIAGNOSTICS,
+    SEARCH_GAIN,
     OsfGains,
     OsfTorqueController,
     diagnostics_index,
@@ -667,7 +671,9 @@ def test_after_a_lost_contact_the_moment_axes_keep_their_tilt(model):
     lost, ctx_lost = _dut(model, gains)
     for dut, ctx in ((first, ctx_first), (lost, ctx_lost)):
         _fix(dut, ctx, x, ref)
-    ctx_lost.SetDiscreteState(lost._contact_index, np.array([0.0, 0.0, 0.0, 1.0]))
+    lost_state = np.zeros(CONTACT_STATE_SIZE)
+    lost_state[3] = 1.0  # contact was made, then lost (no search anchor)
+    ctx_lost.SetDiscreteState(lost._contact_index, lost_state)
     _, gamma_first, diag_first = _tick(first, ctx_first)
     _, gamma_lost, diag_lost = _tick(lost, ctx_lost)
     assert diag_first[diagnostics_index("in_contact")] == 0
@@ -700,3 +706,83 @@ def test_a_force_against_the_desired_one_is_no_contact(model):
     dut.set_in_contact(ctx, 1.0)
     _fix(dut, ctx, x, ref, wrench=np.array([0, 0, 0, 0, 0, -5.0]))
     assert _tick(dut, ctx)[2][index] == 0.0
+
+
+def test_edge_rule_scales_the_setpoint_by_the_centre_of_pressure(model):
+    """A normal force f_n along the desired force with the moment of its centre of pressure
+    at r from tool_tip (m = r x f): the diagnostics read |r| back, and the setpoint is
+    scaled by the smoothstep from 1 at edge_start * pad_radius_m (3.5 cm) to 0 at
+    edge_end * pad_radius_m (4.5 cm): 1 at 2 cm, 0.5 at 4 cm, 0 at 4.6 cm. With
+    pad_radius_m = 0 the estimate is still reported and the setpoint left alone."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    ref = _force_task(model, q)  # 10 N along world z
+    f = np.array([0.0, 0.0, 10.0])
+    for radius_m, rho, expected in (
+        (0.05, 0.02, 1.0), (0.05, 0.04, 0.5), (0.05, 0.046, 0.0), (0.0, 0.046, 1.0),
+    ):  # fmt: skip
+        r = rho * np.array([0.6, 0.8, 0.0])
+        wrench = np.concatenate([np.cross(r, f), f])
+        dut, ctx = _fixed(model, _law_gains(pad_radius_m=radius_m), x, ref, wrench=wrench)
+        _in_contact(dut, ctx)
+        diag = _tick(dut, ctx)[2]
+        assert diag[diagnostics_index("cop_m")] == pytest.approx(rho, abs=1e-12)
+        assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
+        assert diag[diagnostics_index("efz")] == pytest.approx(10.0 - 10.0 * expected, abs=1e-9)
+    # Far below the setpoint (3 N of 10: under EDGE_TRUST of it) the estimate is not
+    # trusted (a pad leaving, its inertia read as a moment): the scale is held, at 1 from
+    # a fresh contact, at the last tick's (0.7, a 7 N setpoint, here) once the rule has cut
+    # the setpoint; under a setpoint cut to 3 N, 3 N is trusted again.
+    f = np.array([0.0, 0.0, 3.0])
+    wrench = np.concatenate([np.cross([0.046, 0.0, 0.0], f), f])
+    for held_cut, expected in ((0.0, 1.0), (0.3, 0.7), (0.7, 0.0)):
+        dut, ctx = _fixed(model, _law_gains(), x, ref, wrench=wrench)
+        _in_contact(dut, ctx)
+        state = ctx.get_discrete_state(dut._contact_index).get_value().copy()
+        state[11] = held_cut
+        ctx.SetDiscreteState(dut._contact_index, state)
+        diag = _tick(dut, ctx)[2]
+        assert diag[diagnostics_index("cop_m")] == pytest.approx(0.046, abs=1e-12)
+        assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
+
+
+def _lost_at(model, gains, x, ref, depth_m):
+    """A controller out of contact after a loss, the last contact ``depth_m`` behind the
+    tool along the desired force (world +z); returns the tick's tool Z acceleration, its
+    diagnostics and the contact state after it."""
+    p, _ = _tool_pose(model, x[:N])
+    u = np.array([0.0, 0.0, 1.0])
+    dut, ctx = _fixed(model, gains, x, ref)
+    state = np.zeros(CONTACT_STATE_SIZE)
+    state[3] = 1.0  # contact was made
+    state[4:11] = [1.0, *(p - depth_m * u), *u]
+    ctx.SetDiscreteState(dut._contact_index, state)
+    _, gamma, diag = _tick(dut, ctx)
+    M, J, Jdot_v, b, g = _dynamics(model, x)
+    accel = J @ np.linalg.solve(M, gamma - b - g) + Jdot_v
+    return accel[5], diag, ctx.get_discrete_state(dut._contact_index).get_value().copy()
+
+
+def test_search_after_a_lost_contact_is_bounded_past_the_last_contact(model):
+    """Out of contact, at rest: 1 mm past the last contact the search goes on at
+    approach_speed_mps (its velocity loop asks kv_force times it); 5 mm past, with
+    search_depth_m = 3 mm, it backs towards the bound at SEARCH_GAIN times the 2 mm over
+    (kv_force * -0.04 m/s) and says so; with no bound it goes on; a desired force turned
+    away from the last contact's (a commanded lift-off) clears the anchor."""
+    q = np.array(Scenario().q0)
+    x = np.concatenate([q, np.zeros(N)])
+    ref = _force_task(model, q)
+    gains = _law_gains(search_depth_m=0.003)
+    kv, speed = gains.kv_force, gains.approach_speed_mps
+    bounded = diagnostics_index("search_bounded")
+    accel, diag, _ = _lost_at(model, gains, x, ref, 0.001)
+    assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005)
+    assert accel == pytest.approx(kv * SEARCH_GAIN * (0.003 - 0.005), rel=1e-6)
+    assert diag[bounded] == 1 and state[4] == 1.0
+    accel, diag, _ = _lost_at(model, _law_gains(search_depth_m=0.0), x, ref, 0.005)
+    assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
+    lift = dataclasses.replace(ref, wrench_d_F=np.array([0, 0, 0, 0, 0, -10.0]))
+    accel, diag, state = _lost_at(model, gains, x, lift, 0.005)
+    assert accel == pytest.approx(-kv * speed, rel=1e-6) and diag[bounded] == 0
+    assert np.all(state[4:11] == 0.0)
