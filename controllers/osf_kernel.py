@@ -74,6 +74,8 @@ def _jit(function):
 
 _SCALARS = (
     "base_locked",  # 1.0: the law runs on the arm's 6 joints alone
+    "base_torque",  # 1.0: the base takes Gamma[0:3] (null-space torques on its joints too)
+    "base_null_rate",
     "period_s",
     "kp",  # wn^2
     "kv",  # 2 zeta wn
@@ -91,6 +93,8 @@ _SCALARS = (
     "search_gain",  # osf_torque_controller.SEARCH_GAIN, 1/s
     "pad_radius_m",
     "edge_trust",  # osf_torque_controller.EDGE_TRUST
+    "edge_release",  # period_s / osf_torque_controller.EDGE_RELEASE_S
+    "anchor_reach_m",  # osf_torque_controller.ANCHOR_REACH_M
     "edge_start_m",  # edge_start * pad_radius_m
     "edge_width_m",  # (edge_end - edge_start) * pad_radius_m
     "null_stiffness",
@@ -131,6 +135,8 @@ P, PARAMS_SIZE = _offsets([(name, 1) for name in _SCALARS] + list(_VECTORS))
 
 # Module-level integer constants are frozen into the compiled code.
 _BASE_LOCKED = P["base_locked"]
+_BASE_TORQUE = P["base_torque"]
+_BASE_NULL_RATE = P["base_null_rate"]
 _PERIOD = P["period_s"]
 _KP = P["kp"]
 _KV = P["kv"]
@@ -148,6 +154,8 @@ _SEARCH_DEPTH = P["search_depth_m"]
 _SEARCH_GAIN = P["search_gain"]
 _PAD_RADIUS = P["pad_radius_m"]
 _EDGE_TRUST = P["edge_trust"]
+_EDGE_RELEASE = P["edge_release"]
+_ANCHOR_REACH = P["anchor_reach_m"]
 _EDGE_START = P["edge_start_m"]
 _EDGE_WIDTH = P["edge_width_m"]
 _NULL_K = P["null_stiffness"]
@@ -173,17 +181,31 @@ _G_SIGN = P["gear_sign"]
 
 
 def pack_params(
-    gains, compensation, damping, effort_limits, torque_step, *, base_locked: bool
+    gains,
+    compensation,
+    damping,
+    effort_limits,
+    torque_step,
+    *,
+    base_locked: bool,
+    base_torque: bool = False,
 ) -> np.ndarray:
     """The parameter vector of :func:`tick` (validated OsfGains and
     FrictionCompensationConfig, the model's joint damping (9), effort limits (6) and the
     largest torque change per tick (6, inf without a rate limit))."""
-    from mobile_osf.controllers.osf_torque_controller import EDGE_TRUST, SEARCH_GAIN
+    from mobile_osf.controllers.osf_torque_controller import (
+        ANCHOR_REACH_M,
+        EDGE_RELEASE_S,
+        EDGE_TRUST,
+        SEARCH_GAIN,
+    )
 
     g, comp, model = gains, compensation, compensation.joint_model
     out = np.zeros(PARAMS_SIZE)
     scalars = {
         "base_locked": 1.0 if base_locked else 0.0,
+        "base_torque": 1.0 if base_torque else 0.0,
+        "base_null_rate": g.base_null_rate,
         "period_s": g.period_s,
         "kp": g.kp,
         "kv": g.kv,
@@ -201,6 +223,8 @@ def pack_params(
         "search_gain": SEARCH_GAIN,
         "pad_radius_m": g.pad_radius_m,
         "edge_trust": EDGE_TRUST,
+        "edge_release": g.period_s / EDGE_RELEASE_S,
+        "anchor_reach_m": ANCHOR_REACH_M,
         "edge_start_m": g.edge_start * g.pad_radius_m,
         "edge_width_m": (g.edge_end - g.edge_start) * g.pad_radius_m,
         "null_stiffness": g.null_stiffness,
@@ -701,6 +725,9 @@ def tick(
     contact_force = 0.0
     # The search bound's anchor (OsfTorqueController's contact state [4:11]).
     anchor = contact_state[4:11].copy()
+    if not any_translational:  # no force axis pressing: no search to bound
+        for i in range(7):
+            anchor[i] = 0.0
     # The edge rule's cut (1 - edge scale), held from the last tick in contact.
     edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
     cop = 0.0
@@ -772,13 +799,20 @@ def tick(
                 c1 = u[2] * wrench_W[0] - u[0] * wrench_W[2]
                 c2 = u[0] * wrench_W[1] - u[1] * wrench_W[0]
                 cop = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / max(contact_force, p[_ON], 1e-3)
-                if p[_PAD_RADIUS] > 0:
+                # Only with no moment axis, after the force ramp, for a setpoint of at
+                # least contact_on_N.
+                moment_axis = force_axes[0] or force_axes[1] or force_axes[2]
+                if p[_PAD_RADIUS] > 0 and not moment_axis and ramp >= 1.0 and f_d_norm >= p[_ON]:
                     # Updated only at a force of at least EDGE_TRUST of the setpoint as
-                    # scaled so far (and contact_on_N), else held.
-                    asked = p[_EDGE_TRUST] * f_d_norm * ramp * (1.0 - edge_cut)
-                    if contact_force >= max(p[_ON], asked):
+                    # scaled so far (and contact_off_N), else held; the cut rises at once and
+                    # falls at most period / EDGE_RELEASE_S per tick.
+                    asked = p[_EDGE_TRUST] * f_d_norm * (1.0 - edge_cut)
+                    if contact_force >= max(p[_OFF], asked):
                         t = min(1.0, max(0.0, (cop - p[_EDGE_START]) / p[_EDGE_WIDTH]))
-                        edge_cut = t * t * (3.0 - 2.0 * t)
+                        edge_cut = max(t * t * (3.0 - 2.0 * t), edge_cut - p[_EDGE_RELEASE])
+                else:
+                    edge_cut = 0.0
+                if p[_PAD_RADIUS] > 0:
                     edge = 1.0 - edge_cut
                     if edge < 1.0:
                         for i in range(6):
@@ -815,7 +849,8 @@ def tick(
                 # commanded lift-off) clears the anchor.
                 v_W = np.zeros(3)
                 along = 0.0
-                depth = 0.0
+                offset = np.empty(3)
+                offset_u = 0.0
                 for r in range(3):
                     sv = 0.0
                     for c in range(3):
@@ -823,12 +858,29 @@ def tick(
                             sv += R_WF[r, c] * v_approach[3 + c]
                     v_W[r] = sv
                     along += sv * anchor[4 + r]
-                    depth += (p_WT[r] - anchor[1 + r]) * anchor[4 + r]
-                if along < 0.0:
+                    offset[r] = p_WT[r] - anchor[1 + r]
+                    offset_u += offset[r] * anchor[4 + r]
+                # The depth along the force axes only; the distance across u.
+                offset_F = np.empty(3)
+                for c in range(3):
+                    sf = 0.0
+                    for r in range(3):
+                        sf += R_WF[r, c] * offset[r]
+                    offset_F[c] = sf if translational[3 + c] else 0.0
+                depth = 0.0
+                across2 = 0.0
+                for r in range(3):
+                    sd = 0.0
+                    for c in range(3):
+                        sd += R_WF[r, c] * offset_F[c]
+                    depth += sd * anchor[4 + r]
+                    a = offset[r] - offset_u * anchor[4 + r]
+                    across2 += a * a
+                if along <= 0.0 or across2 > p[_ANCHOR_REACH] * p[_ANCHOR_REACH]:
                     for i in range(7):
                         anchor[i] = 0.0
                 elif p[_SEARCH_DEPTH] > 0:
-                    allowed = p[_SEARCH_GAIN] * (p[_SEARCH_DEPTH] - depth)
+                    allowed = max(0.0, p[_SEARCH_GAIN] * (p[_SEARCH_DEPTH] - depth))
                     if allowed < along:
                         bounded = True
                         for r in range(3):
@@ -901,7 +953,9 @@ def tick(
             F[3 + r] += scale * v_t[r]
         surface_ff = scale * math.sqrt(speed2)
 
-    # Null space: gravity, posture stiffness and damping, on the arm joints only.
+    # Null space: gravity, posture stiffness and damping, on the arm joints only (with a
+    # torque-controlled base, a velocity loop on the base's joints).
+    base_torque = p[_BASE_TORQUE] > 0.5
     Gamma0 = np.empty(n)
     null_k = p[_NULL_K]
     null_d = p[_NULL_D]
@@ -912,7 +966,14 @@ def tick(
         else:
             value = -null_d * v[i]
         value += grav[i]
-        Gamma0[i] = 0.0 if i < nb else value
+        if i < nb:
+            value = 0.0
+            if base_torque:
+                e_b = v[i]
+                if has_posture:
+                    e_b += posture[2 * n + i] * (q[i] - posture[i]) - posture[n + i]
+                value = -p[_BASE_NULL_RATE] * M[i, i] * e_b
+        Gamma0[i] = value
     Gamma = np.zeros(n)
     for r in range(nj):
         s = 0.0

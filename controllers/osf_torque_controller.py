@@ -92,17 +92,23 @@ class OsfGains(Config, prefix="gains"):
     # edge_start * pad_radius_m to 0 at edge_end * pad_radius_m (smoothstep), and contact
     # is lost at the surface's height. The estimate is updated only at a force of at least
     # EDGE_TRUST of the setpoint as scaled so far, else held. pad_radius_m, m, in [0, 1]
-    # (0: no edge rule; the polishing tool's pad is 0.05); edge_start < edge_end, each in
-    # (0, 1]. On the canopy the moment loop's transients move the estimate up to 0.63 of
+    # (0: no edge rule; the polishing tool's pad is 0.05: this tells the controller the
+    # size, the simulated pad is models/polishing_tool.sdf's); edge_start in (0, 1) below
+    # edge_end in (0, 1]. On the canopy the moment loop's transients move the estimate up to 0.63 of
     # the radius (polish_moving).
     pad_radius_m: float = rng(0.05, low=0, high=1, unit="m")
-    edge_start: float = rng(0.7, low=0, low_open=True, high=1)
+    edge_start: float = rng(0.7, low=0, low_open=True, high=1, high_open=True)
     edge_end: float = rng(0.9, low=0, low_open=True, high=1)
     # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
     # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
     # torque: it is never applied.
     null_stiffness: float = rng(20.0, low=0, high=1e5, unit="N m/rad")
     null_damping: float = rng(1.0, low=0, high=1e4, unit="N m s/rad")
+    # With a torque-controlled base (OsfTorqueController(base_torque=True)) its joints get
+    # the null-space torque -m_i base_null_rate ((v_i - v_d_i) + k_i (q_i - q_d_i)), m_i the
+    # model's inertia on that joint (its diagonal): a velocity loop at this rate, 1/s, in
+    # [0, 1e3], whose steady state is the velocity law's posture (v = v_d - k (q - q_d)).
+    base_null_rate: float = rng(10.0, low=0, high=1e3, unit="1/s")
     # Near a singularity Lambda is bounded (osf.osf_terms): J A^-1 J^T's rotational rows are
     # scaled by task_length_m, m, in [0.01, 10], to one unit (1/kg), and its eigenvalues are
     # floored at 1 / max_task_mass_kg, kg, in [1, 1e6]: the operational mass is then at most
@@ -143,7 +149,8 @@ class OsfGains(Config, prefix="gains"):
         """The rules between fields, after each is in its range."""
         if self.edge_start >= self.edge_end:
             raise ValueError(
-                f"edge_start must be < edge_end ({self.edge_end}), got {self.edge_start!r}"
+                f"edge_start must be < edge_end: got edge_start {self.edge_start!r} and "
+                f"edge_end {self.edge_end!r}"
             )
         if self.contact_off_N > self.contact_on_N:
             raise ValueError(
@@ -234,6 +241,13 @@ EDGE_TRUST = 0.5
 """The edge rule updates its estimate only at a force of at least this fraction of the
 setpoint as scaled so far (OsfGains.pad_radius_m)."""
 
+EDGE_RELEASE_S = 0.1
+"""s: the edge rule's cut falls from full to none in no less than this."""
+
+ANCHOR_REACH_M = 0.05
+"""m: the search's anchor expires once the pad is this far from it across the pressing
+direction (the surface under the pad is no longer the one it left)."""
+
 SEARCH_GAIN = 20.0
 """1/s: near its bound the search's speed is this times the depth left (with kv_force 40
 to 80, a critically damped to overdamped stop)."""
@@ -303,10 +317,16 @@ class OsfTorqueController(LeafSystem):
         gains: OsfGains | None = None,
         *,
         base_locked: bool = False,
+        base_torque: bool = False,
         friction_compensation: FrictionCompensationConfig | None = None,
         compiled: bool | None = None,
     ):
         super().__init__()
+        if base_torque and base_locked:
+            raise ValueError("base_torque needs the 9-joint law (base_locked false)")
+        # A torque-controlled base takes Gamma[0:3]: its joints then get null-space torques
+        # too (OsfGains.base_null_rate); otherwise they get none (never applied).
+        self._base_torque = base_torque
         # A base that is held still (never commanded) is not a degree of freedom: the OSF
         # then runs on the arm's 6 joints alone (the paper's stand-alone PUMA), instead of
         # assuming base motion that will not happen.
@@ -430,6 +450,7 @@ class OsfTorqueController(LeafSystem):
             self._effort_limits,
             self._torque_step,
             base_locked=self._base_locked,
+            base_torque=self._base_torque,
         )
         self._scratch = self.AllocateDiscreteVariables()
         self._scratch_views = tuple(
@@ -625,7 +646,8 @@ class OsfTorqueController(LeafSystem):
         above_s = 0.0
         ramp = 1.0
         ramp_start = contact_state[3]
-        anchor = contact_state[4:11]
+        # No force axis pressing: no search to bound.
+        anchor = contact_state[4:11] if translational.any() else np.zeros(7)
         # The edge rule's cut (1 - edge scale), held from the last tick in contact.
         edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
         cop = 0.0
@@ -681,17 +703,32 @@ class OsfTorqueController(LeafSystem):
                     anchor = np.concatenate([[1.0], p_WT, u_W])
                     cross = np.cross(u_W, wrench_W[:3])
                     cop = math.sqrt(float(cross @ cross)) / max(contact_force, g.contact_on_N, 1e-3)
-                    if g.pad_radius_m > 0:
+                    # Only where the pad's tilt is motion-controlled (no moment axis): under
+                    # moment control the measured moment is that loop's error (and the
+                    # tool's inertia), not a centre of pressure. Not during the force ramp
+                    # (a landing), nor where the setpoint is below contact_on_N anyway.
+                    if (
+                        g.pad_radius_m > 0
+                        and not (force_axes[:3]).any()
+                        and ramp >= 1.0
+                        and f_d_norm >= g.contact_on_N
+                    ):
                         # Updated only while the force is at least EDGE_TRUST of the
-                        # setpoint as scaled so far (and contact_on_N), else held: far
+                        # setpoint as scaled so far (and contact_off_N), else held: far
                         # below it the pad is leaving or landing, and the moment is the
                         # tool's own inertia and the sensor's lag over a small force.
-                        asked = EDGE_TRUST * f_d_norm * ramp * (1.0 - edge_cut)
-                        if contact_force >= max(g.contact_on_N, asked):
+                        asked = EDGE_TRUST * f_d_norm * (1.0 - edge_cut)
+                        if contact_force >= max(g.contact_off_N, asked):
                             start = g.edge_start * g.pad_radius_m
                             width = (g.edge_end - g.edge_start) * g.pad_radius_m
                             t = min(1.0, max(0.0, (cop - start) / width))
-                            edge_cut = t * t * (3.0 - 2.0 * t)
+                            # The cut rises at once, and falls at most 1 / EDGE_RELEASE_S per
+                            # second: one low reading does not restore the full setpoint.
+                            release = g.period_s / EDGE_RELEASE_S
+                            edge_cut = max(t * t * (3.0 - 2.0 * t), edge_cut - release)
+                    else:
+                        edge_cut = 0.0
+                    if g.pad_radius_m > 0:
                         edge = 1.0 - edge_cut
                         if edge < 1.0:
                             wrench_d_F = wrench_d_F * edge
@@ -720,16 +757,23 @@ class OsfTorqueController(LeafSystem):
                 if anchor[0] > 0.5:
                     # The search after a lost contact: its speed along the anchor's
                     # direction u is bounded so that the pad goes at most search_depth_m
-                    # past the anchor; a desired force turned away from u (a commanded
-                    # lift-off) clears the anchor.
+                    # past the anchor (it stops there, never backs away). The anchor is
+                    # cleared by a desired force turned away from u or none (a commanded
+                    # lift-off: the reference then says where the surface is), and expires
+                    # ANCHOR_REACH_M across u from it.
                     u_W = anchor[4:]
                     v_W = R_WF @ np.where(translational[3:], v_approach_F[3:], 0.0)
                     along = float(v_W @ u_W)
-                    if along < 0.0:
+                    offset = p_WT - anchor[1:4]
+                    # The depth along the force axes only: the motion axes' travel (along a
+                    # path, across a tilted u) is not a search.
+                    offset_F = R_WF.T @ offset
+                    depth = float((R_WF @ np.where(translational[3:], offset_F, 0.0)) @ u_W)
+                    across = offset - (offset @ u_W) * u_W
+                    if along <= 0.0 or float(across @ across) > ANCHOR_REACH_M**2:
                         anchor = np.zeros(7)
                     elif g.search_depth_m > 0:
-                        depth = float((p_WT - anchor[1:4]) @ u_W)
-                        allowed = SEARCH_GAIN * (g.search_depth_m - depth)
+                        allowed = max(0.0, SEARCH_GAIN * (g.search_depth_m - depth))
                         if allowed < along:
                             bounded = True
                             v_approach_F[3:] = R_WF.T @ (v_W + (allowed - along) * u_W)
@@ -773,7 +817,8 @@ class OsfTorqueController(LeafSystem):
             surface_ff = scale * math.sqrt(speed2)
 
         # Null space: gravity (so that, with no error, Gamma = g exactly: J^T p holds only
-        # the task part of it), posture stiffness and damping, on the arm joints only.
+        # the task part of it), posture stiffness and damping, on the arm joints (and, with
+        # a torque-controlled base, a velocity loop on the base's).
         if self._posture_port.HasValue(context):
             post = self._posture_port.Eval(context)
             ps = self._post
@@ -782,7 +827,14 @@ class OsfTorqueController(LeafSystem):
         else:
             Gamma0 = -g.null_damping * v
         Gamma0 += grav
-        Gamma0[:NUM_BASE] = 0.0
+        if self._base_torque:
+            e_b = v[:NUM_BASE].copy()
+            if self._posture_port.HasValue(context):
+                e_b -= post[ps.v_d][:NUM_BASE]
+                e_b += post[ps.k][:NUM_BASE] * (q[:NUM_BASE] - post[ps.q_d][:NUM_BASE])
+            Gamma0[:NUM_BASE] = -g.base_null_rate * np.diag(M)[:NUM_BASE] * e_b
+        else:
+            Gamma0[:NUM_BASE] = 0.0
         Gamma = np.zeros(n)
         Gamma[j] = osf.torque_command(J_j, F, terms.N, Gamma0[j])
         joint_ff = 0.0

@@ -25,7 +25,7 @@ from typing import NoReturn
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from mobile_osf.controllers.checks import check_value, range_of
+from mobile_osf.controllers.checks import check_value, format_number, range_of, walk_fields
 from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.graph import RENDERED_FORMATS, write_graph
 from mobile_osf.diagrams.run import (
@@ -96,6 +96,8 @@ def _checking_input() -> Iterator[None]:
 def _check_out_folder(out_dir: str | Path, *names: str) -> None:
     """``out_dir`` (and ``out_dir/name`` for each name) must be folders or not exist yet;
     checked before anything runs, so a bad --out costs no simulation."""
+    if not str(out_dir).strip():
+        raise ScenarioError("--out must name a folder, got ''")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {str(out_dir)!r} exists and is not a folder")
@@ -238,8 +240,13 @@ def print_summary(result: RunResult) -> None:
     # Only where they apply: the map (coverage.enabled) and the planned path.
     for key in ("coverage_fraction", "dose_cv", "planned_liftoffs", "contact_lost_s"):
         if metrics.get(key) is not None and (
-            key != "contact_lost_s" or result.scenario.path.enabled
+            key != "contact_lost_s" or result.scenario.path.enabled or metrics[key] > 0
         ):
+            rows.append((key, _fmt(metrics[key])))
+    # The controller's degraded modes, where they happened (README, "The controller's
+    # limits"): the edge rule's cut makes a force error by design.
+    for key in ("edge_rule_fraction_of_ticks", "search_bounded_fraction_of_ticks"):
+        if metrics.get(key):
             rows.append((key, _fmt(metrics[key])))
     width = max(len(label) for label, _ in rows)
     for label, text in rows:
@@ -380,6 +387,51 @@ def list_scenarios() -> int:
     width = max(len(n) for n in names)
     for n in names:
         print(f"{n:<{width}}  {DESCRIPTIONS.get(n, '(no description)')}")
+    return 0
+
+
+def _default_at(config: object, dotted: str) -> object:
+    """The value of field ``dotted`` (``a.b[0].c``) in ``config``; None past an empty list."""
+    value = config
+    for part in dotted.split("."):
+        name, _, index = part.partition("[")
+        value = getattr(value, name)
+        if index:
+            if not value:
+                return None
+            value = value[int(index[:-1])]
+    return value
+
+
+def _show(value: object) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value).lower() if value is not None else "-"
+    if isinstance(value, float):
+        return format_number(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_show(v) for v in value) + "]"
+    return str(value)
+
+
+def list_settings(prefix: str = "") -> int:
+    """``mobile-osf settings [PREFIX]``: every scenario field (what ``--set`` takes), its
+    default and its valid range, from the ranges declared beside the fields."""
+    default = Scenario()
+    rows = [
+        (name, _show(_default_at(default, name)), spec.interval() if spec else "")
+        for name, _, spec in walk_fields(Scenario)
+        if name == prefix or name.startswith(prefix.rstrip(".") + ".") or not prefix
+    ]
+    if not rows:
+        raise ScenarioError(
+            f"settings: no field starts with {prefix!r} (sections: "
+            + ", ".join(sorted({n.split(".")[0] for n, _, _ in walk_fields(Scenario)}))
+            + ")"
+        )
+    width = max(len(r[0]) for r in rows)
+    shown = max(min(len(r[1]), 28) for r in rows)
+    for name, value, interval in rows:
+        print(f"{name:<{width}}  {value:<{shown}}  {interval}".rstrip())
     return 0
 
 
@@ -946,6 +998,17 @@ def make_parser() -> argparse.ArgumentParser:
     )
 
     p = commands.add_parser(
+        "settings",
+        help="list every scenario field --set takes, with its default and valid range",
+        description="Every field of a scenario (what --set FIELD=VALUE and a scenario file "
+        "take), one line each: its dotted name, the default (Scenario(); a built-in scenario "
+        "may set its own) and the range the validator enforces.",
+    )
+    p.add_argument(
+        "prefix", nargs="?", default="", metavar="PREFIX", help="only fields under it, e.g. gains"
+    )
+
+    p = commands.add_parser(
         "reproduce",
         help="run the paper's experiments under both hardware profiles, the realism "
         "ablation, and write DIR/report.md",
@@ -1150,6 +1213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         if args.command == "list":
             return list_scenarios()
+        if args.command == "settings":
+            return list_settings(args.prefix)
         if args.command == "reproduce":
             return reproduce(
                 out_dir=args.out,

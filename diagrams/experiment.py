@@ -16,10 +16,11 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
     MatrixGain,
     Multiplexer,
+    Saturation,
     VectorLogSink,
 )
 
-from mobile_osf.controllers.base_velocity_servo import BaseVelocityServo
+from mobile_osf.controllers.base_velocity_servo import BASE_DOF, BaseVelocityServo
 from mobile_osf.controllers.force_sensor import ForceSensor
 from mobile_osf.controllers.layouts import TaskReference
 from mobile_osf.controllers.null_space_velocity_controller import NullSpaceVelocityController
@@ -295,6 +296,25 @@ def _add_base_command(
     return desired
 
 
+def _add_base_torque(
+    builder: DiagramBuilder, torque: OsfTorqueController, station: Diagram, plant: MultibodyPlant
+) -> None:
+    """The ideal torque-controlled base (``base_actuator.mode: torque``): the OSF's own base
+    torques Gamma[0:3], clipped at the base actuators' effort limits, to the plant."""
+    select = builder.AddNamedSystem("base_torque_select", MatrixGain(np.eye(BASE_DOF, NUM_JOINTS)))
+    limits = np.zeros(BASE_DOF)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        joint = actuator.joint()
+        if joint.num_velocities() == 1 and joint.velocity_start() < BASE_DOF:
+            limits[joint.velocity_start()] = actuator.effort_limit()
+    assert np.all(limits > 0), limits
+    clip = builder.AddNamedSystem("base_torque_limit", Saturation(-limits, limits))
+    builder.Connect(torque.GetOutputPort("full_torque"), select.get_input_port())
+    builder.Connect(select.get_output_port(), clip.get_input_port())
+    builder.Connect(clip.get_output_port(), station.GetInputPort("base_torque"))
+
+
 def arm_only_law(scenario: Scenario) -> bool:
     """Whether the torque loop runs the OSF on the arm's six joints: a still base under the
     arm law (the paper's stand-alone PUMA), or the uncoordinated scheme
@@ -338,6 +358,7 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
             model,
             scenario.gains,
             base_locked=arm_only_law(scenario),
+            base_torque=scenario.base_actuator.mode == "torque",
             friction_compensation=scenario.friction_compensation,
         ),
     )
@@ -381,13 +402,20 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
         velocity.GetOutputPort("joint_velocity"), torque.GetInputPort("joint_velocity_command")
     )
     builder.Connect(torque.GetOutputPort("arm_torque"), station.GetInputPort("arm_torque"))
-    if scenario.move_base:
-        command = velocity.GetOutputPort("base_velocity")
+    if scenario.base_actuator.mode == "torque":
+        _add_base_torque(builder, torque, station, plant)
+        # No base command exists: its log rows are zero.
+        desired = builder.AddNamedSystem(
+            "base_no_command", ConstantVectorSource(np.zeros(2 * BASE_DOF))
+        ).get_output_port()
     else:
-        # A stationary base: the base is commanded zero velocity (the paper's stand-alone arm).
-        still = builder.AddNamedSystem("base_still", ConstantVectorSource(np.zeros(3)))
-        command = still.get_output_port()
-    desired = _add_base_command(builder, scenario, command, station, initializers)
+        if scenario.move_base:
+            command = velocity.GetOutputPort("base_velocity")
+        else:
+            # A stationary base: commanded zero velocity (the paper's stand-alone arm).
+            still = builder.AddNamedSystem("base_still", ConstantVectorSource(np.zeros(3)))
+            command = still.get_output_port()
+        desired = _add_base_command(builder, scenario, command, station, initializers)
 
     sources = {
         "measured_state": measured,

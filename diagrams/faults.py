@@ -122,8 +122,14 @@ class FaultsConfig(Config, prefix="faults"):
 
 def check_fault_hardware(scenario) -> None:
     """Raises ValueError (naming the event) if an event needs hardware the scenario does not
-    simulate: the link's kinds without ``link.enabled``."""
+    simulate: the link's kinds without ``link.enabled``, a base stall without a velocity
+    command to stall (``base_actuator.mode`` torque)."""
     for i, event in enumerate(scenario.faults.events):
+        if event.kind == "base_stall" and scenario.base_actuator.mode == "torque":
+            raise ValueError(
+                f"faults.events[{i}].kind base_stall needs a velocity-commanded base "
+                "(base_actuator.mode: velocity)"
+            )
         if event.kind in LINK_KINDS and not scenario.link.enabled:
             raise ValueError(
                 f"faults.events[{i}].kind {event.kind} needs the arm-base link "

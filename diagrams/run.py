@@ -171,8 +171,8 @@ def run_warnings(scenario: Scenario, metrics: dict, label: str | None = None) ->
     """What a finished run (its scenario, metrics.json and ``label``, default its name)
     should say on stderr although its status is ok: a force task whose pad never touched
     the surface, by the controller's flag or in truth (the plant's contact force below
-    0.1 N for most of the force window: the flag read something else as contact), and
-    commands past a joint's effort limit."""
+    0.1 N for most of the force window: the flag read something else as contact), the
+    edge rule cutting the force setpoint, and commands past a joint's effort limit."""
     if metrics.get("status") != "ok":
         return []
     name = label or scenario.name
@@ -193,6 +193,14 @@ def run_warnings(scenario: Scenario, metrics: dict, label: str | None = None) ->
                 f"contact force was below 0.1 N for {lost:g} s of the {window:g} s force "
                 "window (contact_lost_true_s): its force metrics measure no contact"
             )
+    cut = metrics.get("edge_rule_fraction_of_ticks")
+    if cut:
+        warnings.append(
+            f"{name}: the edge rule cut the force setpoint on {100 * cut:.1f} % of ticks "
+            "(edge_rule_fraction_of_ticks; the force error then is by design): the centre of "
+            f"pressure neared the pad's rim (gains.pad_radius_m {scenario.gains.pad_radius_m:g} "
+            "m); with no edge under the pad, pad_radius_m may be smaller than the tool's pad"
+        )
     peaks = metrics.get("torque_peak_fraction") or []
     if peaks and max(peaks) > 1.0:
         joint = int(np.argmax(peaks)) + 1

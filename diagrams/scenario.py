@@ -73,9 +73,20 @@ def _default_plant_config() -> MultibodyPlantConfig:
     )
 
 
+BASE_MODES = ("velocity", "torque")
+
+
 @dataclass(kw_only=True)
 class BaseActuatorConfig(Config, prefix="base_actuator"):
-    """The base's PD-controlled actuators, used as velocity loops (p = 0)."""
+    """The base's actuators: PD-controlled, used as velocity loops (p = 0), or (mode
+    torque) torque actuators driven by the OSF itself."""
+
+    # "velocity": the base takes the velocity controller's command (the paper's system, and
+    # almost every commercial base); "torque": an ideal torque-controlled base, all nine
+    # joints taking the OSF's torques Gamma (the system the paper says it would ideally
+    # want), clipped at the base actuators' effort limits. Torque needs base_drive and link
+    # off (they model a velocity-commanded base on its own computer) and move_base true.
+    mode: str = rng("velocity", choices=BASE_MODES)
 
     # Velocity gain of the x and y actuators, N s/m, in (0, 1e7]. Implicit in the plant's
     # solver, so stiff gains stay stable.
@@ -253,6 +264,11 @@ class Scenario(Config):
     def _cross_checks(self) -> None:
         """The rules between sections (each field already in its range)."""
         check_fault_hardware(self)
+        if self.duration_s < self.gains.period_s:
+            raise ValueError(
+                f"duration_s must be at least one torque tick (gains.period_s "
+                f"{self.gains.period_s:g} s), got {self.duration_s!r}"
+            )
         if self.posture.mode == "path_facing" and not self.path.enabled:
             raise ValueError("posture.mode path_facing needs path.enabled true")
 
@@ -261,6 +277,24 @@ class Scenario(Config):
                 f"coverage.enabled needs a workpiece to map: scene {' or '.join(WORKPIECES)}, "
                 f"got scene {self.scene!r}"
             )
+        if self.base_actuator.mode == "torque":
+            # The ideal torque-controlled base: the OSF's own base torques, nothing between.
+            for name, bad in (
+                ("base_drive.enabled", self.base_drive.enabled),
+                ("link.enabled", self.link.enabled),
+                ("move_base", not self.move_base),
+                ("velocity.base_inverse", self.velocity.base_inverse != "dynamically_consistent"),
+            ):
+                if bad:
+                    wanted = (
+                        "dynamically_consistent"
+                        if name.startswith("velocity")
+                        else ("true" if name == "move_base" else "false")
+                    )
+                    raise ValueError(
+                        f"base_actuator.mode torque needs {name} {wanted} (a torque-controlled "
+                        "base takes the OSF's torques directly)"
+                    )
         comp = self.friction_compensation
         if self.velocity.base_inverse == "none" and comp.joint and comp.use_command:
             # The uncoordinated scheme sends the arm no velocity command, so a feed-forward
@@ -434,6 +468,11 @@ def _read_layer(layer: Layer) -> dict:
     if raw is None:
         only = " (nothing but comments)" if text.strip() else ""
         raise ScenarioError(f"{source} is empty{only}: write the fields it changes")
+    if not isinstance(raw, dict):
+        kind = "list" if isinstance(raw, list) else f"single value ({raw!r})"
+        raise ScenarioError(
+            f"{source} must be a mapping of fields (e.g. gains: {{wn: 40.0}}), got a YAML {kind}"
+        )
     if layer.child_name is not None:
         if not isinstance(raw, dict) or layer.child_name not in raw:
             raise ScenarioError(f"no scenario named {layer.child_name!r}")

@@ -96,7 +96,8 @@ def make_station(
     """The simulated robot and scene as a Diagram named ``station``.
 
     Exported ports: inputs ``arm_torque`` (6, N m) and ``base_desired_state``
-    ([x, y, theta, xdot, ydot, thetadot]; with p = 0 gains only the velocities act);
+    ([x, y, theta, xdot, ydot, thetadot]; with p = 0 gains only the velocities act), or,
+    with ``base_actuator.mode`` torque, ``base_torque`` (3: N, N, N m; no PD);
     outputs ``state`` (18, [q; v]), ``base_state`` (6) and ``arm_state`` (12), each model
     instance's own [q; v], ``reaction_forces``, ``contact_results``, ``body_poses`` and
     ``body_spatial_velocities``. With ``scenario.arm_friction.enabled`` the arm joints get
@@ -121,7 +122,9 @@ def make_station(
     parser = Parser(plant)
     robot = models.add_mobile_puma(plant, parser)
     parser.AddModels(url=models.SCENES[scenario.scene])
-    _configure_base_actuators(plant, robot.base, scenario)
+    torque_base = scenario.base_actuator.mode == "torque"
+    if not torque_base:
+        _configure_base_actuators(plant, robot.base, scenario)
     if scenario.base_drive.enabled:
         # The drive's force is finite: the velocity loop saturates at the drive's limits.
         apply_drive_limits(plant, robot.base, scenario.base_drive)
@@ -159,7 +162,11 @@ def make_station(
             builder.Connect(port, adder.GetInputPort(f"u{i}"))
         builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.ExportInput(plant.get_actuation_input_port(robot.arm), "arm_torque")
-    builder.ExportInput(plant.get_desired_state_input_port(robot.base), "base_desired_state")
+    if torque_base:
+        # An ideal torque-controlled base: its actuators take torque, no PD.
+        builder.ExportInput(plant.get_actuation_input_port(robot.base), "base_torque")
+    else:
+        builder.ExportInput(plant.get_desired_state_input_port(robot.base), "base_desired_state")
     if arm_pd_gains is not None:
         builder.ExportInput(plant.get_desired_state_input_port(robot.arm), "arm_desired_state")
     builder.ExportOutput(plant.get_state_output_port(), "state")

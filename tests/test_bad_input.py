@@ -51,6 +51,8 @@ BAD_FILES = {
     ),
     "local tag": (b"gains:\n  wn: !Foo 3\n", "YAML tags are not allowed, got '!Foo' (line 2)"),
     "syntax error": (b"gains: {wn: [1, 2\n", "expected ',' or ']'"),
+    "a list": (b"[]\n", "must be a mapping of fields (e.g. gains: {wn: 40.0}), got a YAML list"),
+    "a number": (b"5\n", "must be a mapping of fields (e.g. gains: {wn: 40.0}), got a YAML single"),
 }  # fmt: skip
 
 
@@ -158,6 +160,10 @@ def test_a_start_inside_a_surface_is_refused_with_its_depth(tmp_path, capsys):
         (
             ["reproduce", "--only", "free_motion_high", "--duration-scale", "1e308"],
             "--duration-scale 1e+308 makes free_motion_high inf s long",
+        ),
+        (
+            ["run", "free_motion_low", "--duration", "1e-300"],
+            "duration_s must be at least one torque tick (gains.period_s 0.001 s), got 1e-300",
         ),
     ],
 )
@@ -308,3 +314,14 @@ def test_settings_that_do_nothing_here_are_warnings():
         )
     )
     assert "coverage.period_s=0.0005 is shorter than the plant's step" in period
+
+
+def test_an_empty_out_and_an_edge_rule_out_of_order_are_refused(tmp_path, capsys, monkeypatch):
+    """``--out ''`` would write into the current folder: refused, nothing written there; the
+    edge rule's bounds out of order name both fields and both values."""
+    monkeypatch.chdir(tmp_path)
+    line = refused(capsys, "run", "free_motion_low", "--out", "")
+    assert "--out must name a folder, got ''" in line
+    assert list(tmp_path.iterdir()) == []
+    line = refused(capsys, "run", "force_stationary", "--set", "gains.edge_end=0.5", "--out", "x")
+    assert "gains.edge_start must be < edge_end: got edge_start 0.7 and edge_end 0.5" in line

@@ -14,6 +14,7 @@ SUBCOMMANDS = (
     "run",
     "graph",
     "list",
+    "settings",
     "reproduce",
     "bench",
     "sweep",
@@ -80,6 +81,28 @@ def test_list_names_every_scenario():
     assert [line.split()[0] for line in lines] == list(SCENARIOS)
     assert all(len(line.split()) > 3 for line in lines)
     assert all("ours, not the paper's" in line for line in lines[-2:])
+
+
+def test_settings_lists_every_field_with_its_default_and_range():
+    """``settings`` prints one line per scenario field (the validator's own walk of the
+    dataclasses): its dotted name, default and declared range; a prefix narrows it, and an
+    unknown prefix is a one-line error naming the sections."""
+    from mobile_osf.controllers.checks import walk_fields
+    from mobile_osf.diagrams.scenario import Scenario
+
+    result = cli("settings")
+    assert result.returncode == 0, result.stderr
+    names = [line.split()[0] for line in result.stdout.splitlines()]
+    assert names == [name for name, _, _ in walk_fields(Scenario)]
+    gains = cli("settings", "gains").stdout.splitlines()
+    assert all(line.startswith("gains.") for line in gains)
+    assert "gains.pad_radius_m           0.05   [0, 1] m" in gains
+    assert any(
+        line.split()[:2] == ["gains.edge_start", "0.7"] and "(0, 1)" in line for line in gains
+    )
+    bad = cli("settings", "nope")
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.startswith("mobile-osf: error: settings: no field starts with 'nope'")
 
 
 def test_run_writes_results_and_layers_file_and_overrides(tmp_path):

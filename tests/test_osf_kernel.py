@@ -70,11 +70,14 @@ def _groups(dut):
 
 
 def _pair(model, gains, compensation, base_locked):
+    """The numpy and the compiled controller; ``base_locked`` True, False, or "torque" (the
+    9-joint law with a torque-controlled base)."""
     pair = [
         OsfTorqueController(
             model,
             gains,
-            base_locked=base_locked,
+            base_locked=base_locked is True,
+            base_torque=base_locked == "torque",
             friction_compensation=compensation,
             compiled=compiled,
         )
@@ -223,13 +226,12 @@ SEEN = (
     "no_posture",
     "approach_first",
     "approach_after_loss",
-    "edge",
     "search_bounded",
     "anchor_cleared",
 )
 
 
-@pytest.mark.parametrize("base_locked", [False, True])
+@pytest.mark.parametrize("base_locked", [False, True, "torque"])
 @pytest.mark.parametrize("compensation", list(COMPENSATION))
 @pytest.mark.parametrize("gains", list(GAINS))
 def test_compiled_tick_matches_the_numpy_reference(model, gains, compensation, base_locked):
@@ -258,7 +260,6 @@ def test_compiled_tick_matches_the_numpy_reference(model, gains, compensation, b
         seen["joint_ff"] |= diag[d("joint_ff_Nm")] > 0
         seen["surface_ff"] |= diag[d("surface_ff_N")] > 0
         seen["posture" if case[6] is not None else "no_posture"] = True
-        seen["edge"] |= diag[d("edge_scale")] < 1
         seen["search_bounded"] |= diag[d("search_bounded")] == 1
         contact_after = reference.get_value(pair[0]._contact_index)
         seen["anchor_cleared"] |= case[4][4] == 1 and contact_after[4] == 0
@@ -278,7 +279,7 @@ def test_compiled_tick_matches_the_numpy_reference(model, gains, compensation, b
     assert not missing, f"branches not exercised: {missing}"
 
 
-@pytest.mark.parametrize("base_locked", [False, True])
+@pytest.mark.parametrize("base_locked", [False, True, "torque"])
 def test_a_run_of_ticks_stays_equal(model, base_locked):
     """40 consecutive ticks, each path carrying its own state (integral, contact, torque)
     forward, with the inputs changing every tick: the states never drift apart."""
@@ -433,3 +434,43 @@ def test_a_stale_cached_layout_recompiles_the_kernel(monkeypatch):
     monkeypatch.setattr(k, "_LAYOUT", (*k._LAYOUT[:-1], k._LAYOUT[-1] + 1))
     assert k._recompile_if_stale() is True
     assert "tick" in recompiled or not hasattr(k.tick, "recompile")
+
+
+@pytest.mark.parametrize("base_locked", [False, True])
+def test_the_edge_rule_matches_the_numpy_reference(model, base_locked):
+    """The edge rule's branches, which random draws rarely reach (in contact, no moment
+    axis, past the force ramp): centres of pressure across the smoothstep, forces below and
+    above the trust gate, held cuts to release, a cut below contact_on_N; both paths agree
+    and every branch is taken."""
+    pair, _ = _pair(model, GAINS["default"], COMPENSATION["off"], base_locked)
+    rng = np.random.default_rng(11)
+    seen = {"partial": False, "full": False, "held": False, "released": False}
+    d = diagnostics_index
+    for k in range(80):
+        x, _, ref, integral, contact, tau_prev, posture, command = _draw(
+            rng, model, model.effort_limits
+        )
+        s = TaskReference.slices()
+        ref[s["motion_mask_F"]] = [1, 1, 1, 1, 1, 0]
+        f_d = rng.choice([3.0, 10.0, 20.0])
+        ref[s["wrench_d_F"]] = [0, 0, 0, 0, 0, f_d]
+        R_WF = ref[s["R_WD"]].reshape(3, 3) if ref[s["task_frame_is_tool"]][0] else np.eye(3)
+        u = R_WF[:, 2] if ref[s["task_frame_is_tool"]][0] else np.array([0.0, 0.0, 1.0])
+        f_n = f_d * rng.uniform(0.1, 1.5)
+        r = rng.uniform(0.0, 0.06) * np.cross(u, rng.normal(size=3))
+        wrench = np.concatenate([np.cross(r, f_n * u), f_n * u])
+        contact[:4] = [1.0, 0.0, 1.0, 1.0]  # in contact, past the ramp
+        contact[11] = rng.choice([0.0, 0.3, 0.9, 1.0])
+        case = (x, wrench, ref, integral, contact, tau_prev, posture, command)
+        contexts = [dut.CreateDefaultContext() for dut in pair]
+        for dut, ctx in zip(pair, contexts, strict=True):
+            _set(dut, ctx, case)
+        reference, _ = _compare(pair, contexts, f"edge case {k}")
+        diag = reference.get_value(pair[0]._diag_index)
+        cut = 1.0 - diag[d("edge_scale")]
+        if diag[d("in_contact")] == 1:
+            seen["partial"] |= 0 < cut < 1
+            seen["full"] |= cut == 1
+            seen["held"] |= abs(cut - contact[11]) < 1e-12 and 0 < cut < 1
+            seen["released"] |= 0 < cut < contact[11] - 1e-12
+    assert all(seen.values()), seen

@@ -10,8 +10,10 @@ from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from mobile_osf.controllers import osf
 from mobile_osf.controllers.layouts import PostureReference, TaskReferenceValue
 from mobile_osf.controllers.osf_torque_controller import (
+    ANCHOR_REACH_M,
     CONTACT_STATE_SIZE,
     DIAGNOSTICS,
+    EDGE_RELEASE_S,
     SEARCH_GAIN,
     OsfGains,
     OsfTorqueController,
@@ -744,18 +746,37 @@ def test_edge_rule_scales_the_setpoint_by_the_centre_of_pressure(model):
         diag = _tick(dut, ctx)[2]
         assert diag[diagnostics_index("cop_m")] == pytest.approx(0.046, abs=1e-12)
         assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
+    # A held cut of 0.5 with the centre of pressure back at 2 cm (10 N) is released by one
+    # tick's period / EDGE_RELEASE_S only; under moment control (the tilts force axes, as
+    # on the canopy) the rule does not act; during the force ramp neither.
+    f = np.array([0.0, 0.0, 10.0])
+    for mask, ramp_s, held_cut, expected in (
+        ([1, 1, 1, 1, 1, 0], 0.0, 0.5, 0.5 + 0.001 / EDGE_RELEASE_S),
+        ([0, 0, 1, 1, 1, 0], 0.0, 0.0, 1.0),
+        ([1, 1, 1, 1, 1, 0], 0.1, 0.0, 1.0),
+    ):
+        rho = 0.02 if held_cut else 0.046
+        wrench = np.concatenate([np.cross([rho, 0.0, 0.0], f), f])
+        task = dataclasses.replace(ref, motion_mask_F=np.array(mask, float))
+        dut, ctx = _fixed(model, _law_gains(force_ramp_s=ramp_s), x, task, wrench=wrench)
+        state = np.zeros(CONTACT_STATE_SIZE)
+        state[:4] = [1.0, 0.0, 0.05, 0.2]  # in contact for 50 ms, the ramp from 2 N
+        state[11] = held_cut
+        ctx.SetDiscreteState(dut._contact_index, state)
+        diag = _tick(dut, ctx)[2]
+        assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
 
 
-def _lost_at(model, gains, x, ref, depth_m):
+def _lost_at(model, gains, x, ref, depth_m, across_m=0.0):
     """A controller out of contact after a loss, the last contact ``depth_m`` behind the
-    tool along the desired force (world +z); returns the tick's tool Z acceleration, its
-    diagnostics and the contact state after it."""
+    tool along the desired force (world +z) and ``across_m`` beside it (world x); returns
+    the tick's tool Z acceleration, its diagnostics and the contact state after it."""
     p, _ = _tool_pose(model, x[:N])
     u = np.array([0.0, 0.0, 1.0])
     dut, ctx = _fixed(model, gains, x, ref)
     state = np.zeros(CONTACT_STATE_SIZE)
     state[3] = 1.0  # contact was made
-    state[4:11] = [1.0, *(p - depth_m * u), *u]
+    state[4:11] = [1.0, *(p - depth_m * u - [across_m, 0.0, 0.0]), *u]
     ctx.SetDiscreteState(dut._contact_index, state)
     _, gamma, diag = _tick(dut, ctx)
     M, J, Jdot_v, b, g = _dynamics(model, x)
@@ -765,10 +786,12 @@ def _lost_at(model, gains, x, ref, depth_m):
 
 def test_search_after_a_lost_contact_is_bounded_past_the_last_contact(model):
     """Out of contact, at rest: 1 mm past the last contact the search goes on at
-    approach_speed_mps (its velocity loop asks kv_force times it); 5 mm past, with
-    search_depth_m = 3 mm, it backs towards the bound at SEARCH_GAIN times the 2 mm over
-    (kv_force * -0.04 m/s) and says so; with no bound it goes on; a desired force turned
-    away from the last contact's (a commanded lift-off) clears the anchor."""
+    approach_speed_mps (its velocity loop asks kv_force times it); 2.5 mm past it slows to
+    SEARCH_GAIN times the 0.5 mm left; 5 mm past, with search_depth_m = 3 mm, it stops
+    there (asks nothing: it never backs away) and says so; with no bound it goes on. The
+    anchor is cleared by a desired force turned away from the last contact's (a commanded
+    lift-off) or none, and expires ANCHOR_REACH_M across the pressing direction from it
+    (the motion axes' travel, 3 cm here, is not depth)."""
     q = np.array(Scenario().q0)
     x = np.concatenate([q, np.zeros(N)])
     ref = _force_task(model, q)
@@ -777,12 +800,62 @@ def test_search_after_a_lost_contact_is_bounded_past_the_last_contact(model):
     bounded = diagnostics_index("search_bounded")
     accel, diag, _ = _lost_at(model, gains, x, ref, 0.001)
     assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
+    accel, diag, _ = _lost_at(model, gains, x, ref, 0.0025)
+    assert accel == pytest.approx(kv * SEARCH_GAIN * 0.0005, rel=1e-6) and diag[bounded] == 1
     accel, diag, state = _lost_at(model, gains, x, ref, 0.005)
-    assert accel == pytest.approx(kv * SEARCH_GAIN * (0.003 - 0.005), rel=1e-6)
+    assert accel == pytest.approx(0.0, abs=1e-6)
     assert diag[bounded] == 1 and state[4] == 1.0
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, across_m=0.03)
+    assert accel == pytest.approx(0.0, abs=1e-6) and state[4] == 1.0
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, across_m=ANCHOR_REACH_M + 0.01)
+    assert accel == pytest.approx(kv * speed, rel=1e-6) and np.all(state[4:11] == 0.0)
     accel, diag, _ = _lost_at(model, _law_gains(search_depth_m=0.0), x, ref, 0.005)
     assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
-    lift = dataclasses.replace(ref, wrench_d_F=np.array([0, 0, 0, 0, 0, -10.0]))
-    accel, diag, state = _lost_at(model, gains, x, lift, 0.005)
-    assert accel == pytest.approx(-kv * speed, rel=1e-6) and diag[bounded] == 0
-    assert np.all(state[4:11] == 0.0)
+    for f_d in (-10.0, 0.0):
+        lift = dataclasses.replace(ref, wrench_d_F=np.array([0, 0, 0, 0, 0, f_d]))
+        accel, diag, state = _lost_at(model, gains, x, lift, 0.005)
+        assert accel == pytest.approx(np.sign(f_d) * kv * speed, abs=1e-6)
+        assert diag[bounded] == 0 and np.all(state[4:11] == 0.0)
+
+
+def test_torque_controlled_base_gets_the_full_law_and_a_null_space_velocity_loop(model):
+    """With base_torque, all nine joints take Gamma: applied whole, the task acceleration is
+    exactly the PD command (the 9-joint law), and the base's null-space velocity loop,
+    Gamma0_b = -base_null_rate m_i (v_i - v_d_i + k_i (q_i - q_d_i)), changes Gamma by
+    N^T Gamma0_b alone, causing no task acceleration."""
+    q = np.array(Scenario().q0)
+    v = np.zeros(N)
+    v[:3] = [0.05, -0.02, 0.01]
+    x = np.concatenate([q, v])
+    p, R = _tool_pose(model, q)
+    offset = np.array([0.0, 0.01, 0.0])
+    ref = TaskReferenceValue.hold(p - offset, R)
+    s = PostureReference.slices()
+    posture = np.zeros(PostureReference.size())
+    posture[s["q_d"]] = q + np.r_[0.2, -0.1, 0.05, np.zeros(6)]
+    posture[s["v_d"]][:3] = [0.01, 0.0, 0.0]
+    posture[s["k"]] = np.r_[2.0, 2.0, 1.0, np.zeros(6)]
+    gains = _law_gains(null_damping=0.0)
+    gammas = []
+    for base_torque in (True, False):
+        dut = OsfTorqueController(model, gains, base_torque=base_torque)
+        ctx = dut.CreateDefaultContext()
+        _fix(dut, ctx, x, ref, posture=posture)
+        gammas.append(_tick(dut, ctx)[1])
+    gamma, gamma_velocity = gammas
+    M, J, Jdot_v, b, g = _dynamics(model, x)
+    task_accel = J @ np.linalg.solve(M, gamma - b - g) + Jdot_v
+    e_v = J @ v
+    expected = -gains.kp * np.r_[0, 0, 0, offset] - gains.kv * e_v
+    np.testing.assert_allclose(task_accel, expected, atol=1e-6)
+    post_b = posture[s["v_d"]][:3], posture[s["k"]][:3], posture[s["q_d"]][:3]
+    e_b = v[:3] - post_b[0] + post_b[1] * (q[:3] - post_b[2])
+    Gamma0 = np.zeros(N)
+    Gamma0[:3] = -gains.base_null_rate * np.diag(M)[:3] * e_b
+    Minv = np.linalg.inv(M)
+    Lambda = np.linalg.inv(J @ Minv @ J.T)
+    N_T = np.eye(N) - J.T @ (Minv @ J.T @ Lambda).T
+    np.testing.assert_allclose(gamma - gamma_velocity, N_T @ Gamma0, atol=1e-6)
+    assert np.abs(gamma[:3]).max() > 1.0
+    with pytest.raises(ValueError, match="base_torque needs the 9-joint law"):
+        OsfTorqueController(model, gains, base_torque=True, base_locked=True)

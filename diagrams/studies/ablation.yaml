@@ -7,8 +7,10 @@ description: >-
   kinematic pseudo-inverse J+ instead of Jbar, (b) uncoordinated (the base drives its
   posture path alone, the arm runs the arm-only OSF with the base's motion measured, as a
   disturbance; in polish_moving the base has no path of its own, so it stays still),
-  (c) the full base inertia in the controller's model, (e) the friction compensation off.
-  (d), an ideal torque-controlled base, is not built yet. Paper hardware, 12 s runs.
+  (c) the full base inertia in the controller's model, (d) an ideal torque-controlled
+  base (all nine joints take the OSF's torques; the XR4000's drive and the link are
+  gone, and with the drive its caster scrub and wheel slip; the odometry and the rest of
+  the paper hardware stay), (e) the friction compensation off. Paper hardware, 12 s runs.
 scenarios: [free_motion_high, force_moving, polish_moving]
 duration_s: 12
 seeds: 3
@@ -18,6 +20,10 @@ variants:
   pseudo_inverse: {velocity.base_inverse: pseudo_inverse}
   uncoordinated: {velocity.base_inverse: none}
   full_base_inertia: {controller_model.base_inertia: full}
+  torque_base:
+    base_actuator.mode: torque
+    base_drive.enabled: false
+    link.enabled: false
   friction_compensation_off:
     friction_compensation.joint: false
     friction_compensation.surface: false
