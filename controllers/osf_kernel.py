@@ -94,7 +94,8 @@ _SCALARS = (
     "pad_radius_m",
     "edge_trust",  # osf_torque_controller.EDGE_TRUST
     "edge_release",  # period_s / osf_torque_controller.EDGE_RELEASE_S
-    "anchor_reach_m",  # osf_torque_controller.ANCHOR_REACH_M
+    "search_hold_s",  # osf_torque_controller.SEARCH_HOLD_S
+    "edge_armed",  # osf_torque_controller.EDGE_ARMED
     "edge_start_m",  # edge_start * pad_radius_m
     "edge_width_m",  # (edge_end - edge_start) * pad_radius_m
     "null_stiffness",
@@ -155,7 +156,8 @@ _SEARCH_GAIN = P["search_gain"]
 _PAD_RADIUS = P["pad_radius_m"]
 _EDGE_TRUST = P["edge_trust"]
 _EDGE_RELEASE = P["edge_release"]
-_ANCHOR_REACH = P["anchor_reach_m"]
+_SEARCH_HOLD = P["search_hold_s"]
+_EDGE_ARMED = P["edge_armed"]
 _EDGE_START = P["edge_start_m"]
 _EDGE_WIDTH = P["edge_width_m"]
 _NULL_K = P["null_stiffness"]
@@ -194,10 +196,11 @@ def pack_params(
     FrictionCompensationConfig, the model's joint damping (9), effort limits (6) and the
     largest torque change per tick (6, inf without a rate limit))."""
     from mobile_osf.controllers.osf_torque_controller import (
-        ANCHOR_REACH_M,
+        EDGE_ARMED,
         EDGE_RELEASE_S,
         EDGE_TRUST,
         SEARCH_GAIN,
+        SEARCH_HOLD_S,
     )
 
     g, comp, model = gains, compensation, compensation.joint_model
@@ -224,7 +227,8 @@ def pack_params(
         "pad_radius_m": g.pad_radius_m,
         "edge_trust": EDGE_TRUST,
         "edge_release": g.period_s / EDGE_RELEASE_S,
-        "anchor_reach_m": ANCHOR_REACH_M,
+        "search_hold_s": SEARCH_HOLD_S,
+        "edge_armed": EDGE_ARMED,
         "edge_start_m": g.edge_start * g.pad_radius_m,
         "edge_width_m": (g.edge_end - g.edge_start) * g.pad_radius_m,
         "null_stiffness": g.null_stiffness,
@@ -728,6 +732,7 @@ def tick(
     if not any_translational:  # no force axis pressing: no search to bound
         for i in range(7):
             anchor[i] = 0.0
+    anchor_age = contact_state[12] if anchor[0] > 0.5 else 0.0
     # The edge rule's cut (1 - edge scale), held from the last tick in contact.
     edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
     cop = 0.0
@@ -791,10 +796,6 @@ def tick(
                         if translational[3 + c]:
                             su += R_WF[r, c] * ref[_R_WRENCH_D + 3 + c]
                     u[r] = su / f_d_norm
-                anchor[0] = 1.0
-                for r in range(3):
-                    anchor[1 + r] = p_WT[r]
-                    anchor[4 + r] = u[r]
                 c0 = u[1] * wrench_W[2] - u[2] * wrench_W[1]
                 c1 = u[2] * wrench_W[0] - u[0] * wrench_W[2]
                 c2 = u[0] * wrench_W[1] - u[1] * wrench_W[0]
@@ -812,6 +813,12 @@ def tick(
                         edge_cut = max(t * t * (3.0 - 2.0 * t), edge_cut - p[_EDGE_RELEASE])
                 else:
                     edge_cut = 0.0
+                # The anchor, armed only while the edge rule has cut by EDGE_ARMED or more.
+                anchor[0] = 1.0 if edge_cut >= p[_EDGE_ARMED] else 0.0
+                anchor_age = 0.0
+                for r in range(3):
+                    anchor[1 + r] = p_WT[r]
+                    anchor[4 + r] = u[r]
                 if p[_PAD_RADIUS] > 0:
                     edge = 1.0 - edge_cut
                     if edge < 1.0:
@@ -850,7 +857,6 @@ def tick(
                 v_W = np.zeros(3)
                 along = 0.0
                 offset = np.empty(3)
-                offset_u = 0.0
                 for r in range(3):
                     sv = 0.0
                     for c in range(3):
@@ -859,8 +865,7 @@ def tick(
                     v_W[r] = sv
                     along += sv * anchor[4 + r]
                     offset[r] = p_WT[r] - anchor[1 + r]
-                    offset_u += offset[r] * anchor[4 + r]
-                # The depth along the force axes only; the distance across u.
+                # The depth along the force axes only.
                 offset_F = np.empty(3)
                 for c in range(3):
                     sf = 0.0
@@ -868,17 +873,16 @@ def tick(
                         sf += R_WF[r, c] * offset[r]
                     offset_F[c] = sf if translational[3 + c] else 0.0
                 depth = 0.0
-                across2 = 0.0
                 for r in range(3):
                     sd = 0.0
                     for c in range(3):
                         sd += R_WF[r, c] * offset_F[c]
                     depth += sd * anchor[4 + r]
-                    a = offset[r] - offset_u * anchor[4 + r]
-                    across2 += a * a
-                if along <= 0.0 or across2 > p[_ANCHOR_REACH] * p[_ANCHOR_REACH]:
+                anchor_age += period
+                if along <= 0.0 or anchor_age > p[_SEARCH_HOLD] + 1e-9:
                     for i in range(7):
                         anchor[i] = 0.0
+                    anchor_age = 0.0
                 elif p[_SEARCH_DEPTH] > 0:
                     allowed = max(0.0, p[_SEARCH_GAIN] * (p[_SEARCH_DEPTH] - depth))
                     if allowed < along:
@@ -971,7 +975,8 @@ def tick(
             if base_torque:
                 e_b = v[i]
                 if has_posture:
-                    e_b += posture[2 * n + i] * (q[i] - posture[i]) - posture[n + i]
+                    k_i = posture[2 * n + i]
+                    e_b += k_i * (q[i] - posture[i]) - (posture[n + i] if k_i > 0.0 else 0.0)
                 value = -p[_BASE_NULL_RATE] * M[i, i] * e_b
         Gamma0[i] = value
     Gamma = np.zeros(n)
@@ -1124,6 +1129,7 @@ def tick(
     for i in range(7):
         contact[4 + i] = anchor[i]
     contact[11] = edge_cut if in_contact else 0.0
+    contact[12] = anchor_age
     for i in range(n):
         gamma[i] = Gamma[i]
 

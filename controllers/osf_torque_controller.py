@@ -107,7 +107,10 @@ class OsfGains(Config, prefix="gains"):
     # With a torque-controlled base (OsfTorqueController(base_torque=True)) its joints get
     # the null-space torque -m_i base_null_rate ((v_i - v_d_i) + k_i (q_i - q_d_i)), m_i the
     # model's inertia on that joint (its diagonal): a velocity loop at this rate, 1/s, in
-    # [0, 1e3], whose steady state is the velocity law's posture (v = v_d - k (q - q_d)).
+    # [0, 1e3], driving each base joint towards the velocity law's dq0 = (k > 0) v_d -
+    # k (q - q_d) (through N^T, as all null-space torques). Its product with the period of
+    # the measured base state (odometry.period_s, or plant.time_step) must be <= 1: at
+    # 300/s with the 100 Hz odometry the loop diverges.
     base_null_rate: float = rng(10.0, low=0, high=1e3, unit="1/s")
     # Near a singularity Lambda is bounded (osf.osf_terms): J A^-1 J^T's rotational rows are
     # scaled by task_length_m, m, in [0.01, 10], to one unit (1/kg), and its eigenvalues are
@@ -233,9 +236,10 @@ DIAGNOSTICS = (
 )  # fmt: skip
 
 
-CONTACT_STATE_SIZE = 12
+CONTACT_STATE_SIZE = 13
 """The contact state: [in contact, s above contact_on_N, s in contact, ramp start, anchor
-set, anchor position (3), anchor direction (3), 1 - edge scale]."""
+set, anchor position (3), anchor direction (3), 1 - edge scale, s out of contact since the
+anchor was set]."""
 
 EDGE_TRUST = 0.5
 """The edge rule updates its estimate only at a force of at least this fraction of the
@@ -244,9 +248,13 @@ setpoint as scaled so far (OsfGains.pad_radius_m)."""
 EDGE_RELEASE_S = 0.1
 """s: the edge rule's cut falls from full to none in no less than this."""
 
-ANCHOR_REACH_M = 0.05
-"""m: the search's anchor expires once the pad is this far from it across the pressing
-direction (the surface under the pad is no longer the one it left)."""
+EDGE_ARMED = 0.5
+"""The search after a lost contact is bounded only if, at the last tick in contact, the edge
+rule had cut the setpoint by at least this (the contact lost over an edge)."""
+
+SEARCH_HOLD_S = 3.0
+"""s: the search's anchor expires this long after the contact was lost: a pad that has not
+found the surface again by then (the path moved on over a lower part) searches on."""
 
 SEARCH_GAIN = 20.0
 """1/s: near its bound the search's speed is this times the depth left (with kv_force 40
@@ -648,6 +656,7 @@ class OsfTorqueController(LeafSystem):
         ramp_start = contact_state[3]
         # No force axis pressing: no search to bound.
         anchor = contact_state[4:11] if translational.any() else np.zeros(7)
+        anchor_age = contact_state[12] if anchor[0] > 0.5 else 0.0
         # The edge rule's cut (1 - edge scale), held from the last tick in contact.
         edge_cut = contact_state[11] if contact_state[0] > 0.5 else 0.0
         cop = 0.0
@@ -700,7 +709,6 @@ class OsfTorqueController(LeafSystem):
                     u_W = R_WF @ (
                         np.where(translational[3:], ref[s.wrench_d_F][3:], 0.0) / f_d_norm
                     )
-                    anchor = np.concatenate([[1.0], p_WT, u_W])
                     cross = np.cross(u_W, wrench_W[:3])
                     cop = math.sqrt(float(cross @ cross)) / max(contact_force, g.contact_on_N, 1e-3)
                     # Only where the pad's tilt is motion-controlled (no moment axis): under
@@ -728,6 +736,13 @@ class OsfTorqueController(LeafSystem):
                             edge_cut = max(t * t * (3.0 - 2.0 * t), edge_cut - release)
                     else:
                         edge_cut = 0.0
+                    # The search's anchor: the pad's position and pressing direction, armed
+                    # only while the edge rule has cut the setpoint by at least EDGE_ARMED
+                    # (a pad going over an edge: it must not search below the edge's
+                    # height); a surface that fell away is searched for as before.
+                    armed = 1.0 if edge_cut >= EDGE_ARMED else 0.0
+                    anchor = np.concatenate([[armed], p_WT, u_W])
+                    anchor_age = 0.0
                     if g.pad_radius_m > 0:
                         edge = 1.0 - edge_cut
                         if edge < 1.0:
@@ -760,7 +775,7 @@ class OsfTorqueController(LeafSystem):
                     # past the anchor (it stops there, never backs away). The anchor is
                     # cleared by a desired force turned away from u or none (a commanded
                     # lift-off: the reference then says where the surface is), and expires
-                    # ANCHOR_REACH_M across u from it.
+                    # SEARCH_HOLD_S after the loss.
                     u_W = anchor[4:]
                     v_W = R_WF @ np.where(translational[3:], v_approach_F[3:], 0.0)
                     along = float(v_W @ u_W)
@@ -769,9 +784,10 @@ class OsfTorqueController(LeafSystem):
                     # path, across a tilted u) is not a search.
                     offset_F = R_WF.T @ offset
                     depth = float((R_WF @ np.where(translational[3:], offset_F, 0.0)) @ u_W)
-                    across = offset - (offset @ u_W) * u_W
-                    if along <= 0.0 or float(across @ across) > ANCHOR_REACH_M**2:
+                    anchor_age += g.period_s
+                    if along <= 0.0 or anchor_age > SEARCH_HOLD_S + 1e-9:
                         anchor = np.zeros(7)
+                        anchor_age = 0.0
                     elif g.search_depth_m > 0:
                         allowed = max(0.0, SEARCH_GAIN * (g.search_depth_m - depth))
                         if allowed < along:
@@ -830,8 +846,10 @@ class OsfTorqueController(LeafSystem):
         if self._base_torque:
             e_b = v[:NUM_BASE].copy()
             if self._posture_port.HasValue(context):
-                e_b -= post[ps.v_d][:NUM_BASE]
-                e_b += post[ps.k][:NUM_BASE] * (q[:NUM_BASE] - post[ps.q_d][:NUM_BASE])
+                # The velocity law's dq0 = (k > 0) v_d - k (q - q_d) on the base's joints.
+                k_b = post[ps.k][:NUM_BASE]
+                e_b -= (k_b > 0.0) * post[ps.v_d][:NUM_BASE]
+                e_b += k_b * (q[:NUM_BASE] - post[ps.q_d][:NUM_BASE])
             Gamma0[:NUM_BASE] = -g.base_null_rate * np.diag(M)[:NUM_BASE] * e_b
         else:
             Gamma0[:NUM_BASE] = 0.0
@@ -916,7 +934,7 @@ class OsfTorqueController(LeafSystem):
                         ramp_start,
                     ],
                     anchor,
-                    [edge_cut if in_contact else 0.0],
+                    [edge_cut if in_contact else 0.0, anchor_age],
                 ]
             ),
         )

@@ -226,6 +226,11 @@ def print_summary(result: RunResult) -> None:
         f"  on {result.scenario.hardware} hardware; *_true_* is the plant's exact state, the "
         "rest what the robot measures"
     )
+    if result.scenario.base_actuator.mode == "torque":
+        print(
+            "  base: ideal torque-controlled (base_actuator.mode torque: it takes the OSF's "
+            "torques; no drive, no link)"
+        )
     rows = []
     for key in SUMMARY_KEYS:
         value = metrics.get(key)
@@ -420,11 +425,11 @@ def list_settings(prefix: str = "") -> int:
     rows = [
         (name, _show(_default_at(default, name)), spec.interval() if spec else "")
         for name, _, spec in walk_fields(Scenario)
-        if name == prefix or name.startswith(prefix.rstrip(".") + ".") or not prefix
+        if name.startswith(prefix)
     ]
     if not rows:
         raise ScenarioError(
-            f"settings: no field starts with {prefix!r} (sections: "
+            f"settings: no field name starts with {prefix!r} (sections: "
             + ", ".join(sorted({n.split(".")[0] for n, _, _ in walk_fields(Scenario)}))
             + ")"
         )
@@ -859,7 +864,7 @@ def _add_set_option(parser: argparse.ArgumentParser, set_help: str) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help=set_help,
+        help=f"{set_help}; `mobile-osf settings` lists the fields and their ranges",
     )
 
 
@@ -1261,6 +1266,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, ScenarioError) as e:
         print(f"{PROG}: error: {_one_line(str(e))}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (`mobile-osf settings | head`): not an error. Later writes
+        # to the closed stdout (at exit) go to /dev/null instead of raising again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     raise AssertionError(f"unhandled command {args.command!r}")
 
 

@@ -279,22 +279,31 @@ class Scenario(Config):
             )
         if self.base_actuator.mode == "torque":
             # The ideal torque-controlled base: the OSF's own base torques, nothing between.
-            for name, bad in (
-                ("base_drive.enabled", self.base_drive.enabled),
-                ("link.enabled", self.link.enabled),
-                ("move_base", not self.move_base),
-                ("velocity.base_inverse", self.velocity.base_inverse != "dynamically_consistent"),
-            ):
-                if bad:
-                    wanted = (
-                        "dynamically_consistent"
-                        if name.startswith("velocity")
-                        else ("true" if name == "move_base" else "false")
-                    )
-                    raise ValueError(
-                        f"base_actuator.mode torque needs {name} {wanted} (a torque-controlled "
-                        "base takes the OSF's torques directly)"
-                    )
+            # Every conflict at once, each with what it must be.
+            comp = self.friction_compensation
+            conflicts = [
+                text
+                for text, bad in (
+                    ("base_drive.enabled false (the XR4000's drive takes velocity)",
+                     self.base_drive.enabled),
+                    ("link.enabled false (no base computer to link to)", self.link.enabled),
+                    ("move_base true (a still base needs no torque)", not self.move_base),
+                    ("velocity.base_inverse dynamically_consistent (the torque law is eq. 1)",
+                     self.velocity.base_inverse != "dynamically_consistent"),
+                    ("friction_compensation.use_command false (the arm's command assumes the "
+                     "base executes its velocity share)", comp.joint and comp.use_command),
+                )
+                if bad
+            ]  # fmt: skip
+            if conflicts:
+                raise ValueError("base_actuator.mode torque needs " + "; ".join(conflicts))
+            base_period = self.odometry.period_s if self.odometry.enabled else self.plant.time_step
+            if self.gains.base_null_rate * base_period > 1.0:
+                raise ValueError(
+                    f"gains.base_null_rate must be <= {1.0 / base_period:g} 1/s with the base "
+                    f"measured every {base_period:g} s (base_actuator.mode torque), got "
+                    f"{self.gains.base_null_rate!r}"
+                )
         comp = self.friction_compensation
         if self.velocity.base_inverse == "none" and comp.joint and comp.use_command:
             # The uncoordinated scheme sends the arm no velocity command, so a feed-forward

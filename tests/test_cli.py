@@ -102,7 +102,7 @@ def test_settings_lists_every_field_with_its_default_and_range():
     )
     bad = cli("settings", "nope")
     assert bad.returncode == 2 and bad.stdout == ""
-    assert bad.stderr.startswith("mobile-osf: error: settings: no field starts with 'nope'")
+    assert bad.stderr.startswith("mobile-osf: error: settings: no field name starts with 'nope'")
 
 
 def test_run_writes_results_and_layers_file_and_overrides(tmp_path):

@@ -8,7 +8,8 @@ its X component) within the stated recovery time after the fault ends, and the
 diagnostics or metrics saying what happened. The recovery times stated below are the
 measured ones (2026-12-15, see the report's table) with a margin.
 
-The first tests are the mechanism's parts on their own (no simulation)."""
+The first tests are the mechanism's parts on their own (no simulation). A known
+limitation is a strict xfail: it passes when the controller is fixed."""
 
 import functools
 import math
@@ -228,6 +229,18 @@ CASES = {
             "faults.force_bound_N=2.5",
         ],
     ),
+    # The same, a -17 cm stroke: the pad crosses the edge at about 0.3 m/s.
+    "table_edge_fast": (
+        "force_stationary",
+        5.5,
+        "[]",
+        [
+            "task.sine_amplitude_W=[0.0, -0.17, 0.0]",
+            "task.sine_period_s=3.0",
+            "task.ramp_s=0.5",
+            "faults.force_bound_N=2.5",
+        ],
+    ),
     # One sample at 50 N, then 100 ms of the sensor holding its last output, at the worst
     # of nine phases of the strokes tried (5.0 s: the Y stroke reversing, X at full speed).
     "sensor": (
@@ -404,6 +417,19 @@ def test_pad_back_over_the_table_makes_contact_again():
     assert np.abs(force[:2]).max() < 6.0
     height = _tool_height(result)
     assert TABLE_TOP_M - height.min() < 0.007
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known limitation: crossing the edge fast (-17 cm stroke, about 0.3 m/s) the "
+    "contact is lost before the edge rule has cut the setpoint, so the search is not "
+    "bounded; the pad comes back 17 cm below the top and strikes the table's side (73 N "
+    "sideways, a joint asked 1.8x its limit), as with neither mechanism",
+)
+def test_pad_crossing_the_edge_fast_comes_back_onto_the_table():
+    result = _case("table_edge_fast")
+    assert np.abs(result.log["contact_force_true_W"][:2]).max() < 10.0
+    assert TABLE_TOP_M - _tool_height(result).min() < 0.01
 
 
 def test_force_sensor_spike_and_dropout():

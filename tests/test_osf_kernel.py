@@ -153,7 +153,9 @@ def _draw(rng, model, effort):
         anchor = np.concatenate([[1.0], X.translation() - u * rng.uniform(-0.002, 0.01), u])
     # The edge rule's cut held from the last tick (read only in contact).
     cut = rng.choice([0.0, 0.4, 1.0])
-    contact = np.concatenate([contact, anchor, [cut]])
+    # The anchor's age: fresh, or about to expire (SEARCH_HOLD_S = 3 s).
+    age = rng.choice([0.0, 1.0, 2.9995, 3.5], p=[0.5, 0.3, 0.1, 0.1]) if anchor[0] else 0.0
+    contact = np.concatenate([contact, anchor, [cut, age]])
     # The torque applied now: near the command (no limit) or far from it (rate-limited).
     tau_prev = rng.uniform(-0.5, 0.5, 6) * effort
     posture = None
@@ -456,7 +458,8 @@ def test_the_edge_rule_matches_the_numpy_reference(model, base_locked):
         ref[s["wrench_d_F"]] = [0, 0, 0, 0, 0, f_d]
         R_WF = ref[s["R_WD"]].reshape(3, 3) if ref[s["task_frame_is_tool"]][0] else np.eye(3)
         u = R_WF[:, 2] if ref[s["task_frame_is_tool"]][0] else np.array([0.0, 0.0, 1.0])
-        f_n = f_d * rng.uniform(0.1, 1.5)
+        # Below the trust gate (the cut held) or above it.
+        f_n = f_d * (rng.uniform(0.1, 0.3) if rng.random() < 0.4 else rng.uniform(0.5, 1.5))
         r = rng.uniform(0.0, 0.06) * np.cross(u, rng.normal(size=3))
         wrench = np.concatenate([np.cross(r, f_n * u), f_n * u])
         contact[:4] = [1.0, 0.0, 1.0, 1.0]  # in contact, past the ramp

@@ -10,11 +10,12 @@ from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from mobile_osf.controllers import osf
 from mobile_osf.controllers.layouts import PostureReference, TaskReferenceValue
 from mobile_osf.controllers.osf_torque_controller import (
-    ANCHOR_REACH_M,
     CONTACT_STATE_SIZE,
     DIAGNOSTICS,
+    EDGE_ARMED,
     EDGE_RELEASE_S,
     SEARCH_GAIN,
+    SEARCH_HOLD_S,
     OsfGains,
     OsfTorqueController,
     diagnostics_index,
@@ -731,6 +732,9 @@ def test_edge_rule_scales_the_setpoint_by_the_centre_of_pressure(model):
         assert diag[diagnostics_index("cop_m")] == pytest.approx(rho, abs=1e-12)
         assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
         assert diag[diagnostics_index("efz")] == pytest.approx(10.0 - 10.0 * expected, abs=1e-9)
+        # The search's anchor is armed only over an edge (the cut at least EDGE_ARMED).
+        state = ctx.get_discrete_state(dut._contact_index).get_value()
+        assert state[4] == (1.0 if 1.0 - expected >= EDGE_ARMED else 0.0)
     # Far below the setpoint (3 N of 10: under EDGE_TRUST of it) the estimate is not
     # trusted (a pad leaving, its inertia read as a moment): the scale is held, at 1 from
     # a fresh contact, at the last tick's (0.7, a 7 N setpoint, here) once the rule has cut
@@ -767,16 +771,18 @@ def test_edge_rule_scales_the_setpoint_by_the_centre_of_pressure(model):
         assert diag[diagnostics_index("edge_scale")] == pytest.approx(expected, abs=1e-12)
 
 
-def _lost_at(model, gains, x, ref, depth_m, across_m=0.0):
-    """A controller out of contact after a loss, the last contact ``depth_m`` behind the
-    tool along the desired force (world +z) and ``across_m`` beside it (world x); returns
-    the tick's tool Z acceleration, its diagnostics and the contact state after it."""
+def _lost_at(model, gains, x, ref, depth_m, across_m=0.0, age_s=0.0):
+    """A controller out of contact after a loss ``age_s`` ago, the last contact ``depth_m``
+    behind the tool along the desired force (world +z) and ``across_m`` beside it (world
+    x); returns the tick's tool Z acceleration, its diagnostics and the contact state after
+    it."""
     p, _ = _tool_pose(model, x[:N])
     u = np.array([0.0, 0.0, 1.0])
     dut, ctx = _fixed(model, gains, x, ref)
     state = np.zeros(CONTACT_STATE_SIZE)
     state[3] = 1.0  # contact was made
     state[4:11] = [1.0, *(p - depth_m * u - [across_m, 0.0, 0.0]), *u]
+    state[12] = age_s
     ctx.SetDiscreteState(dut._contact_index, state)
     _, gamma, diag = _tick(dut, ctx)
     M, J, Jdot_v, b, g = _dynamics(model, x)
@@ -788,10 +794,10 @@ def test_search_after_a_lost_contact_is_bounded_past_the_last_contact(model):
     """Out of contact, at rest: 1 mm past the last contact the search goes on at
     approach_speed_mps (its velocity loop asks kv_force times it); 2.5 mm past it slows to
     SEARCH_GAIN times the 0.5 mm left; 5 mm past, with search_depth_m = 3 mm, it stops
-    there (asks nothing: it never backs away) and says so; with no bound it goes on. The
-    anchor is cleared by a desired force turned away from the last contact's (a commanded
-    lift-off) or none, and expires ANCHOR_REACH_M across the pressing direction from it
-    (the motion axes' travel, 3 cm here, is not depth)."""
+    there (asks nothing: it never backs away) and says so, however far the motion axes
+    have carried the pad (20 cm here: not depth); with no bound it goes on. The anchor is
+    cleared by a desired force turned away from the last contact's (a commanded lift-off)
+    or none, and expires SEARCH_HOLD_S after the loss (its age counted per tick)."""
     q = np.array(Scenario().q0)
     x = np.concatenate([q, np.zeros(N)])
     ref = _force_task(model, q)
@@ -802,13 +808,15 @@ def test_search_after_a_lost_contact_is_bounded_past_the_last_contact(model):
     assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
     accel, diag, _ = _lost_at(model, gains, x, ref, 0.0025)
     assert accel == pytest.approx(kv * SEARCH_GAIN * 0.0005, rel=1e-6) and diag[bounded] == 1
-    accel, diag, state = _lost_at(model, gains, x, ref, 0.005)
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, age_s=1.0)
     assert accel == pytest.approx(0.0, abs=1e-6)
     assert diag[bounded] == 1 and state[4] == 1.0
-    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, across_m=0.03)
+    assert state[12] == pytest.approx(1.0 + gains.period_s)
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, across_m=0.2)
     assert accel == pytest.approx(0.0, abs=1e-6) and state[4] == 1.0
-    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, across_m=ANCHOR_REACH_M + 0.01)
+    accel, diag, state = _lost_at(model, gains, x, ref, 0.005, age_s=SEARCH_HOLD_S)
     assert accel == pytest.approx(kv * speed, rel=1e-6) and np.all(state[4:11] == 0.0)
+    assert state[12] == 0.0
     accel, diag, _ = _lost_at(model, _law_gains(search_depth_m=0.0), x, ref, 0.005)
     assert accel == pytest.approx(kv * speed, rel=1e-6) and diag[bounded] == 0
     for f_d in (-10.0, 0.0):

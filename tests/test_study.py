@@ -246,6 +246,7 @@ def test_every_built_in_study_reads_and_builds():
         "pseudo_inverse": ['velocity.base_inverse="pseudo_inverse"'],
         "uncoordinated": ['velocity.base_inverse="none"'],
         "full_base_inertia": ['controller_model.base_inertia="full"'],
+        "no_drive_link": ["base_drive.enabled=false", "link.enabled=false"],
         "torque_base": [
             'base_actuator.mode="torque"',
             "base_drive.enabled=false",

@@ -10,7 +10,8 @@ description: >-
   (c) the full base inertia in the controller's model, (d) an ideal torque-controlled
   base (all nine joints take the OSF's torques; the XR4000's drive and the link are
   gone, and with the drive its caster scrub and wheel slip; the odometry and the rest of
-  the paper hardware stay), (e) the friction compensation off. Paper hardware, 12 s runs.
+  the paper hardware stay; no_drive_link is its control, the velocity interface with the
+  same drive and link removed), (e) the friction compensation off. Paper hardware.
 scenarios: [free_motion_high, force_moving, polish_moving]
 duration_s: 12
 seeds: 3
@@ -20,6 +21,11 @@ variants:
   pseudo_inverse: {velocity.base_inverse: pseudo_inverse}
   uncoordinated: {velocity.base_inverse: none}
   full_base_inertia: {controller_model.base_inertia: full}
+  # The control for (d): the velocity interface with the same drive and link removed, so
+  # that (d) against it is the torque interface alone.
+  no_drive_link:
+    base_drive.enabled: false
+    link.enabled: false
   torque_base:
     base_actuator.mode: torque
     base_drive.enabled: false
