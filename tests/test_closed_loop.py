@@ -92,3 +92,25 @@ def test_a_torque_controlled_base_carries_the_arm_with_the_full_law():
         ScenarioError, match=r"base_actuator\.mode torque needs base_drive\.enabled"
     ):
         build_scenario("free_motion_high", overrides=["base_actuator.mode=torque"])
+
+
+def test_a_torque_controlled_base_with_the_odometry_in_its_loop_stays_bounded():
+    """The ablation's (d) on the paper hardware (the 100 Hz drifting odometry in the base's
+    torque loop, the XR4000's drive and link removed), 3 s of free_motion_high: status ok,
+    the tool within 1 cm (measured 2.6 mm), no torque
+    over a limit."""
+    scenario = build_scenario(
+        "free_motion_high",
+        duration_s=3.0,
+        overrides=[
+            "hardware=paper",
+            "base_actuator.mode=torque",
+            "base_drive.enabled=false",
+            "link.enabled=false",
+        ],
+    )
+    result = run(scenario=scenario, out_dir=None, figure=False)
+    assert result.metrics["status"] == "ok"
+    assert result.metrics["motion_error_true_max_m"] < 0.01
+    assert max(result.metrics["torque_peak_fraction"]) < 1.0
+    assert np.linalg.norm(result.log["state"][0:2, -1] - result.log["state"][0:2, 0]) > 0.01
