@@ -101,6 +101,71 @@ def markdown_table(plan: StudyPlan, summary: list[dict], scenario: str, metrics:
     return "\n".join(lines)
 
 
+def paired_differences(plan: StudyPlan, rows: list[dict], scenario: str, metrics: list[str]):
+    """Per variant after the first (the reference) and grid point of ``scenario``: per
+    metric the mean and sample standard deviation over the seeds of (variant - reference),
+    each seed's run against the reference's run of the same seed and point (both ended ok
+    with a value). The seeds' noise is common to both runs of a pair, so a difference
+    smaller than the table's spread can still be consistent across seeds. Returns
+    [(variant, point, {metric: (mean, std, n)})]; empty without two variants and seeds."""
+    variants = list(plan.variants)
+    if len(variants) < 2 or plan.seeds < 2:
+        return []
+    by = {
+        (r["variant"], json.dumps(r["point"], sort_keys=True), r["seed"]): r
+        for r in rows
+        if r["scenario"] == scenario and r["status"] == "ok"
+    }
+    points = []
+    for r in rows:
+        if r["scenario"] == scenario and r["point"] not in points:
+            points.append(r["point"])
+    out = []
+    for variant in variants[1:]:
+        for point in points:
+            key = json.dumps(point, sort_keys=True)
+            stats = {}
+            for spec in metrics:
+                diffs = []
+                for seed in range(plan.seeds):
+                    a, b = by.get((variant, key, seed)), by.get((variants[0], key, seed))
+                    if a is None or b is None:
+                        continue
+                    va, vb = metric_value(a["metrics"], spec), metric_value(b["metrics"], spec)
+                    if va is not None and vb is not None:
+                        diffs.append(va - vb)
+                stats[spec] = (
+                    statistics.fmean(diffs) if diffs else None,
+                    statistics.stdev(diffs) if len(diffs) > 1 else None,
+                    len(diffs),
+                )
+            out.append((variant, point, stats))
+    return out
+
+
+def paired_table(plan: StudyPlan, rows: list[dict], scenario: str, metrics: list[str]) -> str:
+    """:func:`paired_differences` as a markdown table ("" when there is none)."""
+    entries = paired_differences(plan, rows, scenario, metrics)
+    if not entries:
+        return ""
+    keys = list(plan.grid)
+    reference = list(plan.variants)[0]
+    header = [f"variant - {reference}", *keys, *metrics]
+    lines = ["| " + " | ".join(header) + " |"]
+    lines.append("|" + "|".join(["---"] * (1 + len(keys)) + ["---:"] * len(metrics)) + "|")
+    for variant, point, stats in entries:
+        cells = [variant, *(value_text(point[k]) for k in keys)]
+        for spec in metrics:
+            mean, std, n = stats[spec]
+            if mean is None:
+                cells.append("n/a")
+            else:
+                text = f"{fmt(mean, digits=3)}" + (f" ± {fmt(std, digits=2)}" if std else "")
+                cells.append(text + (f" (n={n})" if n < plan.seeds else ""))
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines)
+
+
 def write_csv(plan: StudyPlan, rows: list[dict], path: Path) -> None:
     """study.csv: a row per run: what it is, how it ended, each metric, its wall time."""
     keys = list(plan.grid)
@@ -284,6 +349,17 @@ def _write_markdown(plan, result, summary, per_scenario, counts, path, command, 
     for scenario in plan.scenarios:
         metrics = per_scenario[scenario]
         lines += [f"## {scenario}", "", markdown_table(plan, summary, scenario, metrics), ""]
+        paired = paired_table(plan, result.rows, scenario, metrics)
+        if paired:
+            lines += [
+                "Paired by seed: each variant's run minus the reference's run of the same "
+                "seed, mean ± sample standard deviation over the seeds (the seeds' noise "
+                "is common to a pair, so this separates the variants more sharply than the "
+                "spread above):",
+                "",
+                paired,
+                "",
+            ]
         skipped = [m for m in plan.metrics if m not in metrics]
         if skipped:
             lines += [f"Not applicable (null in every run): {', '.join(skipped)}.", ""]

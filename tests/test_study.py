@@ -28,7 +28,7 @@ from mobile_osf.diagrams.study import (
     set_text,
     study_names,
 )
-from mobile_osf.diagrams.study_report import write_outputs
+from mobile_osf.diagrams.study_report import paired_differences, paired_table, write_outputs
 
 KEY = "posture.ellipse_period_s"
 PERIODS = (10, 5)
@@ -123,6 +123,44 @@ def test_the_study_writes_its_csv_markdown_and_plot(studied):
     png = (folder / "free_motion_high.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert stdout.count(": ok, 0.6 s simulated") == 4
+
+
+def test_paired_differences_match_each_seed_against_the_reference(tmp_path):
+    """Each variant's run minus the reference variant's run of the same seed and point:
+    a constant offset with common seed noise gives that offset with no spread, a missing
+    or failed partner leaves the seed out (n shown), and the table has a row per variant
+    after the reference. A study without variants, or with one seed, has none."""
+    text = TINY.replace(f"grid:\n  {KEY}: [{PERIODS[0]}, {PERIODS[1]}]\n", "") + (
+        "variants:\n  a: {}\n  b: {gains.wn: 40.0}\n"
+    )
+    plan = plan_study(study_file(tmp_path, text, "pair"))
+    noise = {0: 0.004, 1: 0.009, 2: 0.001}
+    rows = []
+    for variant, offset in (("a", 0.0), ("b", 0.002)):
+        for seed in range(plan.seeds):
+            rows.append(
+                {
+                    "scenario": "free_motion_high", "variant": variant, "point": {},
+                    "seed": seed, "status": "ok",
+                    "metrics": {"position_error_max_m": [noise[seed] + offset, 0.0, 0.0]},
+                }
+            )  # fmt: skip
+    ((variant, point, stats),) = paired_differences(plan, rows, "free_motion_high", METRIC)
+    mean, std, n = stats[METRIC[0]]
+    assert (variant, point, n) == ("b", {}, 2)
+    assert mean == pytest.approx(0.002) and std == pytest.approx(0.0, abs=1e-15)
+    rows[-1]["status"] = "error"
+    ((_, _, stats),) = paired_differences(plan, rows, "free_motion_high", METRIC)
+    assert stats[METRIC[0]][2] == 1
+    table = paired_table(plan, rows, "free_motion_high", METRIC).splitlines()
+    assert table[0] == "| variant - a | position_error_max_m.x |"
+    assert table[2].startswith("| b | 0.002") and table[2].endswith("(n=1) |")
+    assert (
+        paired_differences(plan_study(study_file(tmp_path)), rows, "free_motion_high", METRIC) == []
+    )
+
+
+METRIC = ["position_error_max_m.x"]
 
 
 def test_resume_skips_the_runs_already_written(studied, tmp_path):
