@@ -819,13 +819,12 @@ def tick(
                 for r in range(3):
                     anchor[1 + r] = p_WT[r]
                     anchor[4 + r] = u[r]
-                if p[_PAD_RADIUS] > 0:
-                    edge = 1.0 - edge_cut
-                    if edge < 1.0:
-                        for i in range(6):
-                            wrench_d_F[i] = wrench_d_F[i] * edge
-                        for i in range(6):
-                            error_F[i] = wrench_F[i] - wrench_d_F[i] if force_axes[i] else 0.0
+                edge = 1.0 - edge_cut  # 1 with the rule off: the cut is 0 then
+                if edge < 1.0:
+                    for i in range(6):
+                        wrench_d_F[i] = wrench_d_F[i] * edge
+                    for i in range(6):
+                        error_F[i] = wrench_F[i] - wrench_d_F[i] if force_axes[i] else 0.0
         # osf.force_pi_step.
         for i in range(6):
             if in_contact:

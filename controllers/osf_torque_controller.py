@@ -743,11 +743,10 @@ class OsfTorqueController(LeafSystem):
                     armed = 1.0 if edge_cut >= EDGE_ARMED else 0.0
                     anchor = np.concatenate([[armed], p_WT, u_W])
                     anchor_age = 0.0
-                    if g.pad_radius_m > 0:
-                        edge = 1.0 - edge_cut
-                        if edge < 1.0:
-                            wrench_d_F = wrench_d_F * edge
-                            error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
+                    edge = 1.0 - edge_cut  # 1 with the rule off: the cut is 0 then
+                    if edge < 1.0:
+                        wrench_d_F = wrench_d_F * edge
+                        error_F = np.where(force_axes, wrench_F - wrench_d_F, 0.0)
             integral = osf.force_pi_step(
                 integral,
                 error_F,
@@ -835,7 +834,8 @@ class OsfTorqueController(LeafSystem):
         # Null space: gravity (so that, with no error, Gamma = g exactly: J^T p holds only
         # the task part of it), posture stiffness and damping, on the arm joints (and, with
         # a torque-controlled base, a velocity loop on the base's).
-        if self._posture_port.HasValue(context):
+        has_posture = self._posture_port.HasValue(context)
+        if has_posture:
             post = self._posture_port.Eval(context)
             ps = self._post
             Gamma0 = -g.null_stiffness * post[ps.k] * (q - post[ps.q_d])
@@ -845,7 +845,7 @@ class OsfTorqueController(LeafSystem):
         Gamma0 += grav
         if self._base_torque:
             e_b = v[:NUM_BASE].copy()
-            if self._posture_port.HasValue(context):
+            if has_posture:
                 # The velocity law's dq0 = (k > 0) v_d - k (q - q_d) on the base's joints.
                 k_b = post[ps.k][:NUM_BASE]
                 e_b -= (k_b > 0.0) * post[ps.v_d][:NUM_BASE]

@@ -42,7 +42,7 @@ from mobile_osf.diagrams.scenario import (
     validate_scenario,
 )
 from mobile_osf.diagrams.station import make_controller_plant, make_station, station_plant
-from mobile_osf.models import NUM_JOINTS
+from mobile_osf.models import BASE_JOINTS, NUM_JOINTS
 
 # What each log records (system, output port), at every torque tick. "measured_state" and
 # "base_desired_state" come from whichever system produces them in this diagram (see
@@ -302,12 +302,7 @@ def _add_base_torque(
     """The ideal torque-controlled base (``base_actuator.mode: torque``): the OSF's own base
     torques Gamma[0:3], clipped at the base actuators' effort limits, to the plant."""
     select = builder.AddNamedSystem("base_torque_select", MatrixGain(np.eye(BASE_DOF, NUM_JOINTS)))
-    limits = np.zeros(BASE_DOF)
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        joint = actuator.joint()
-        if joint.num_velocities() == 1 and joint.velocity_start() < BASE_DOF:
-            limits[joint.velocity_start()] = actuator.effort_limit()
+    limits = np.array([plant.GetJointActuatorByName(n).effort_limit() for n in BASE_JOINTS])
     assert np.all(limits > 0), limits
     clip = builder.AddNamedSystem("base_torque_limit", Saturation(-limits, limits))
     builder.Connect(torque.GetOutputPort("full_torque"), select.get_input_port())

@@ -277,10 +277,10 @@ class Scenario(Config):
                 f"coverage.enabled needs a workpiece to map: scene {' or '.join(WORKPIECES)}, "
                 f"got scene {self.scene!r}"
             )
+        comp = self.friction_compensation
         if self.base_actuator.mode == "torque":
             # The ideal torque-controlled base: the OSF's own base torques, nothing between.
             # Every conflict at once, each with what it must be.
-            comp = self.friction_compensation
             conflicts = [
                 text
                 for text, bad in (
@@ -304,7 +304,6 @@ class Scenario(Config):
                     f"measured every {base_period:g} s (base_actuator.mode torque), got "
                     f"{self.gains.base_null_rate!r}"
                 )
-        comp = self.friction_compensation
         if self.velocity.base_inverse == "none" and comp.joint and comp.use_command:
             # The uncoordinated scheme sends the arm no velocity command, so a feed-forward
             # that follows the command would silently be off.
