@@ -850,9 +850,10 @@ def tick(
             for i in range(3, 6):
                 v_approach[i] = p[_APPROACH_SPEED] * np.sign(wrench_d_F[i])
             if anchor[0] > 0.5:
-                # The search after a lost contact, bounded to search_depth_m past the
-                # anchor along its direction u; a desired force turned away from u (a
-                # commanded lift-off) clears the anchor.
+                # The search after a contact lost over an edge, bounded to search_depth_m
+                # past the anchor along its direction u; a desired force turned away from u
+                # or none (a commanded lift-off) clears the anchor, and it expires
+                # SEARCH_HOLD_S after the loss.
                 v_W = np.zeros(3)
                 along = 0.0
                 offset = np.empty(3)

@@ -76,13 +76,15 @@ class OsfGains(Config, prefix="gains"):
     # speed at once, and the sensor reads the tool's inertia as a contact (on the table at
     # t = 5 ms, 6.5 N in free air at a 0.25 m/s approach, 3.4 N with 10x the force gains).
     approach_accel_mps2: float = rng(0.5, low=0, high=1e3, unit="m/s^2")
-    # After a lost contact the approach searches at most search_depth_m, m, in [0, 1] (0:
-    # no bound), past the pad's last position in contact, along the force it was pressing
-    # with, and then holds there: a pad that slid off an edge stays level with the surface
-    # it left and lands on it again when it comes back, instead of sinking below it and
-    # striking its side. A commanded lift-off (the desired force turned away from the
-    # surface) clears the bound: the reference, not the last contact, then says where the
-    # surface is. The first approach is never bounded.
+    # After a contact lost over an edge (the edge rule had cut the setpoint by EDGE_ARMED
+    # or more) the approach searches at most search_depth_m, m, in [0, 1] (0: no bound),
+    # past the pad's last position in contact, along the force it was pressing with (depth
+    # along the force axes only), and then holds there: a pad that slid off an edge stays
+    # level with the surface it left and lands on it again when it comes back, instead of
+    # sinking below it and striking its side. A commanded lift-off (the desired force
+    # turned away from the surface, or none) clears the bound: the reference, not the last
+    # contact, then says where the surface is; it expires SEARCH_HOLD_S after the loss.
+    # Other losses, and the first approach, are never bounded.
     search_depth_m: float = rng(0.003, low=0, high=1, unit="m")
     # The edge rule. In contact the centre of pressure is estimated from the measured
     # wrench, r = |u x m| / f_n about tool_tip (u the desired force's direction, f_n the
@@ -94,19 +96,20 @@ class OsfGains(Config, prefix="gains"):
     # EDGE_TRUST of the setpoint as scaled so far, else held. pad_radius_m, m, in [0, 1]
     # (0: no edge rule; the polishing tool's pad is 0.05: this tells the controller the
     # size, the simulated pad is models/polishing_tool.sdf's); edge_start in (0, 1) below
-    # edge_end in (0, 1]. On the canopy the moment loop's transients move the estimate up to 0.63 of
-    # the radius (polish_moving).
+    # edge_end in (0, 1]. The rule acts only with no moment axis (under moment control the
+    # moment is that loop's error and the tool's inertia) and after the force ramp.
     pad_radius_m: float = rng(0.05, low=0, high=1, unit="m")
     edge_start: float = rng(0.7, low=0, low_open=True, high=1, high_open=True)
     edge_end: float = rng(0.9, low=0, low_open=True, high=1)
     # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
     # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
-    # torque: it is never applied.
+    # torque unless the base takes torque (base_null_rate below): otherwise it is never
+    # applied.
     null_stiffness: float = rng(20.0, low=0, high=1e5, unit="N m/rad")
     null_damping: float = rng(1.0, low=0, high=1e4, unit="N m s/rad")
     # With a torque-controlled base (OsfTorqueController(base_torque=True)) its joints get
-    # the null-space torque -m_i base_null_rate ((v_i - v_d_i) + k_i (q_i - q_d_i)), m_i the
-    # model's inertia on that joint (its diagonal): a velocity loop at this rate, 1/s, in
+    # the null-space torque -m_i base_null_rate (v_i - (k_i > 0) v_d_i + k_i (q_i - q_d_i)),
+    # m_i the model's inertia on that joint (its diagonal): a velocity loop at this rate, 1/s, in
     # [0, 1e3], driving each base joint towards the velocity law's dq0 = (k > 0) v_d -
     # k (q - q_d) (through N^T, as all null-space torques). Its product with the period of
     # the measured base state (odometry.period_s, or plant.time_step) must be <= 1: at
@@ -231,7 +234,7 @@ DIAGNOSTICS = (
     "int_held_fx", "int_held_fy", "int_held_fz", "accel_clipped", "force_ramp",
     # The edge rule: the estimated centre of pressure's distance from tool_tip, m (0 out of
     # contact), and the factor on the force setpoint (1 away from an edge); 1 while the
-    # search after a lost contact is held at its bound (search_depth_m).
+    # search after a lost contact is slowed or held by its bound (search_depth_m).
     "cop_m", "edge_scale", "search_bounded",
 )  # fmt: skip
 
