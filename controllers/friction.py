@@ -49,6 +49,48 @@ for _array in (COULOMB_MOTOR_POSITIVE_NM, COULOMB_MOTOR_NEGATIVE_NM, VISCOUS_NMS
     _array.flags.writeable = False
 
 
+@dataclass(frozen=True, eq=False)
+class FrictionTable:
+    """A robot's tabled joint friction, link side, one entry per torque-controlled joint.
+
+    - ``motor_sign``: the sign of each motor's speed per unit joint speed (the gear ratio's
+      sign: which tabled level applies to which direction of joint motion).
+    - ``coulomb_positive_Nm`` / ``coulomb_negative_Nm``: Coulomb magnitudes, N m, for
+      positive and for negative motor speed.
+    - ``viscous_Nms``: viscous friction, N m s/rad.
+    """
+
+    motor_sign: np.ndarray
+    coulomb_positive_Nm: np.ndarray
+    coulomb_negative_Nm: np.ndarray
+    viscous_Nms: np.ndarray
+
+    def __post_init__(self) -> None:
+        sizes = set()
+        for name in ("motor_sign", "coulomb_positive_Nm", "coulomb_negative_Nm", "viscous_Nms"):
+            value = np.array(getattr(self, name), dtype=np.float64)
+            if value.ndim != 1 or not np.all(np.isfinite(value)):
+                raise ValueError(f"FrictionTable.{name} must be a vector of finite numbers")
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+            sizes.add(value.size)
+        if len(sizes) != 1:
+            raise ValueError(f"FrictionTable: the four vectors differ in length ({sorted(sizes)})")
+
+    @property
+    def size(self) -> int:
+        return int(self.motor_sign.size)
+
+
+PUMA560_FRICTION = FrictionTable(
+    motor_sign=_G_SIGN,
+    coulomb_positive_Nm=COULOMB_MOTOR_POSITIVE_NM,
+    coulomb_negative_Nm=COULOMB_MOTOR_NEGATIVE_NM,
+    viscous_Nms=VISCOUS_NMS,
+)
+"""The PUMA 560's table (Corke's toolbox, link side)."""
+
+
 @dataclass(kw_only=True)
 class FrictionModelConfig(Config, prefix="friction_model"):
     """Shape and size of the friction law of :func:`friction_torque`. Each field's range is
@@ -91,8 +133,10 @@ def friction_torque(
     *,
     factors: ArrayLike | None = None,
     include_viscous: bool = True,
+    table: FrictionTable = PUMA560_FRICTION,
 ) -> FloatArray:
-    """Link-side friction torque ON the arm joints (6, N m) at joint speeds ``v_arm`` (rad/s).
+    """Link-side friction torque ON the arm joints (N m) at joint speeds ``v_arm`` (rad/s),
+    from ``table`` (default the PUMA 560's, 6 joints).
 
     ``tau = -f * [(Fc + (Fs - Fc) exp(-(v/vs)^2)) tanh(v/eps) + b v]`` per joint, with Fc
     the tabled Coulomb level for the direction the *motor* turns (sign(G v)) times
@@ -103,7 +147,7 @@ def friction_torque(
     """
     v = np.asarray(v_arm, dtype=np.float64)
     coulomb = (
-        np.where(_G_SIGN * v >= 0.0, COULOMB_MOTOR_POSITIVE_NM, COULOMB_MOTOR_NEGATIVE_NM)
+        np.where(table.motor_sign * v >= 0.0, table.coulomb_positive_Nm, table.coulomb_negative_Nm)
         * config.coulomb_scale
     )
     level = coulomb * (
@@ -111,7 +155,7 @@ def friction_torque(
     )
     tau = level * np.tanh(v / config.smoothing_radps)
     if include_viscous:
-        tau += config.viscous_scale * VISCOUS_NMS * v
+        tau += config.viscous_scale * table.viscous_Nms * v
     if factors is not None:
         tau *= np.asarray(factors, dtype=np.float64)
     return -tau

@@ -5,10 +5,14 @@ no caller indexes by hand. Conventions: spatial vectors are [rotational(3); tran
 as Drake orders them; rotation matrices are flattened row-major.
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+# The sizes of the built-in robot, the PUMA 560 on the Nomad XR4000: q = [x, y, theta,
+# q1..q6]. The controllers take theirs from their ControllerPlant (any robot); these size
+# the PUMA's references, logs and tests.
 NUM_JOINTS = 9
 NUM_BASE = 3
 NUM_ARM = 6
@@ -59,35 +63,62 @@ class TaskReference(_Layout):
     )
 
 
-class PostureReference(_Layout):
-    """Null-space posture: ``V = 1/2 sum k_i (q_i - q_d_i)^2`` with a feed-forward velocity.
+@functools.cache
+def posture_layout(num_joints: int) -> type[_Layout]:
+    """The PostureReference layout of a robot with ``num_joints`` joints (n below).
 
-    - ``q_d`` desired joint positions (9); ``v_d`` their time derivative (9), the feed-forward
-      of a posture that follows a trajectory (the base ellipse).
-    - ``k`` weights (9, >= 0; 0 leaves the joint out), units 1/s in the velocity law.
+    Null-space posture: ``V = 1/2 sum k_i (q_i - q_d_i)^2`` with a feed-forward velocity.
+
+    - ``q_d`` desired joint positions (n); ``v_d`` their time derivative (n), the
+      feed-forward of a posture that follows a trajectory (the base ellipse).
+    - ``k`` weights (n, >= 0; 0 leaves the joint out), units 1/s in the velocity law.
+    All three in the order of the robot's q.
     """
+    n = _joint_count(num_joints)
+    return type(
+        f"PostureReference{n}",
+        (_Layout,),
+        {"FIELDS": (("q_d", n), ("v_d", n), ("k", n)), "__doc__": posture_layout.__doc__},
+    )
 
-    FIELDS = (("q_d", NUM_JOINTS), ("v_d", NUM_JOINTS), ("k", NUM_JOINTS))
 
+@functools.cache
+def osf_tick_layout(num_joints: int) -> type[_Layout]:
+    """The OsfTick layout of a robot with ``num_joints`` joints (n below).
 
-class OsfTick(_Layout):
-    """What the torque controller computed at its last tick, for the velocity controller to
+    What the torque controller computed at its last tick, for the velocity controller to
     reuse instead of recomputing (the OSF quantities are computed once per tick).
 
-    ``p_WT``, ``R_WT`` pose of tool_tip; ``V_WT`` its spatial velocity; ``J`` (6x9),
-    ``Jbar`` (9x6) and ``N`` (9x9) flattened row-major; ``q`` the positions they were
-    computed at.
+    ``p_WT``, ``R_WT`` pose of tool_tip; ``V_WT`` its spatial velocity; ``J`` (6 x n),
+    ``Jbar`` (n x 6) and ``N`` (n x n) flattened row-major, columns and rows in the order of
+    q; ``q`` the positions they were computed at.
     """
-
-    FIELDS = (
-        ("q", NUM_JOINTS),
+    n = _joint_count(num_joints)
+    fields = (
+        ("q", n),
         ("p_WT", 3),
         ("R_WT", 9),
         ("V_WT", 6),
-        ("J", 6 * NUM_JOINTS),
-        ("Jbar", NUM_JOINTS * 6),
-        ("N", NUM_JOINTS * NUM_JOINTS),
+        ("J", 6 * n),
+        ("Jbar", n * 6),
+        ("N", n * n),
     )
+    return type(f"OsfTick{n}", (_Layout,), {"FIELDS": fields, "__doc__": osf_tick_layout.__doc__})
+
+
+def _joint_count(num_joints: int) -> int:
+    if isinstance(num_joints, bool) or not isinstance(num_joints, int | np.integer):
+        raise TypeError(f"num_joints must be an integer, got {num_joints!r}")
+    if num_joints < 1:
+        raise ValueError(f"num_joints must be >= 1, got {num_joints}")
+    return int(num_joints)
+
+
+PostureReference = posture_layout(NUM_JOINTS)
+"""The built-in robot's PostureReference (9 joints)."""
+
+OsfTick = osf_tick_layout(NUM_JOINTS)
+"""The built-in robot's OsfTick (9 joints)."""
 
 
 @dataclass(frozen=True)

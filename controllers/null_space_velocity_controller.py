@@ -1,8 +1,9 @@
-"""The 200 Hz velocity half of the OSF: ``dq = Jbar dx + N dq0`` over all nine joints.
+"""The 200 Hz velocity half of the OSF: ``dq = Jbar dx + N dq0`` over all the robot's joints.
 
-SPEC section 2, paper [3, eq. 4] in resolved-rate form. Only ``dq[0:3]`` is acted on (the
-base velocity servo); the arm's six entries are discarded because the 1 kHz torque loop
-commands the arm.
+SPEC section 2, paper [3, eq. 4] in resolved-rate form. Only ``dq`` on the
+velocity-controlled joints is acted on (for the PUMA on the XR4000, ``dq[0:3]``, through the
+base velocity servo); the torque-controlled joints' entries are discarded because the 1 kHz
+torque loop commands them.
 """
 
 from dataclasses import dataclass
@@ -14,11 +15,9 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.controller_plant import ControllerPlant
 from mobile_osf.controllers.layouts import (
-    NUM_BASE,
-    NUM_JOINTS,
-    OsfTick,
-    PostureReference,
     TaskReference,
+    osf_tick_layout,
+    posture_layout,
 )
 from mobile_osf.controllers.osf import (
     TASK_DIM,
@@ -101,10 +100,13 @@ def resolved_rate_command(
 
 
 def posture_velocity(q: np.ndarray, posture: np.ndarray) -> np.ndarray:
-    """The null-space velocity ``dq0 = (k > 0) v_d - k (q - q_d)`` of a PostureReference."""
-    p = _POSTURE
-    k = posture[p["k"]]
-    return (k > 0.0) * posture[p["v_d"]] - k * (q - posture[p["q_d"]])
+    """The null-space velocity ``dq0 = (k > 0) v_d - k (q - q_d)`` of a PostureReference
+    (of ``len(q)`` joints)."""
+    n = len(q)
+    if len(posture) != 3 * n:
+        raise ValueError(f"posture has {len(posture)} entries, a {n}-joint robot's has {3 * n}")
+    k = posture[2 * n :]
+    return (k > 0.0) * posture[n : 2 * n] - k * (q - posture[:n])
 
 
 def pseudo_inverse(J: np.ndarray, *, eig_floor: float, length_m: float) -> np.ndarray:
@@ -126,15 +128,11 @@ DIAGNOSTICS = [
 
 _DIAG = {name: i for i, name in enumerate(DIAGNOSTICS)}
 _TASK = TaskReference.slices()
-_POSTURE = PostureReference.slices()
-_TICK = OsfTick.slices()
 _IDENTITY_3 = np.eye(3)
-_ZERO_ARM = np.zeros(NUM_JOINTS - NUM_BASE)
-_STATE_SIZE = 2 * NUM_JOINTS
 
 
 class NullSpaceVelocityController(LeafSystem):
-    """Resolved-rate OSF velocity command for all nine joints, held between ticks.
+    """Resolved-rate OSF velocity command for all the robot's joints, held between ticks.
 
     .. pydrake_system::
 
@@ -149,17 +147,24 @@ class NullSpaceVelocityController(LeafSystem):
         - joint_velocity
         - diagnostics
 
-    - ``state`` (18): ``[q; v]`` of the robot, joint order ``[x, y, theta, q1..q6]``.
+    Sizes are the PUMA on the XR4000's (n = 9 joints, 3 velocity-controlled), then any
+    robot's in terms of its ``controller_plant``:
+
+    - ``state`` (18: 2n): ``[q; v]`` of the robot (the PUMA's ``[x, y, theta, q1..q6]``).
     - ``task_reference`` (40): ``layouts.TaskReference``, tool_tip pose, twist and masks.
-    - ``posture_reference`` (27): ``layouts.PostureReference``, ``q_d``, ``v_d``, ``k``.
-    - ``osf_tick`` (216, optional): ``layouts.OsfTick`` from the torque controller's last
-      1 kHz tick. When it has a value, ``J``, ``Jbar``, ``N`` and the tool pose come from
-      it (the OSF terms are computed once per tick, not once per consumer); otherwise they
-      are computed here from the controller plant at the current ``q``. A tick whose
-      ``R_WT`` is all zero (the publisher has not ticked yet) counts as no value.
-    - ``base_velocity`` (3): ``dq[0:3]``, ``[xdot m/s, ydot m/s, thetadot rad/s]`` in world,
-      for the base velocity servo.
-    - ``joint_velocity`` (9): the full ``dq``, for logging (the arm part is not applied).
+    - ``posture_reference`` (27: 3n): ``layouts.posture_layout(n)``, ``q_d``, ``v_d``,
+      ``k``.
+    - ``osf_tick`` (216, optional): ``layouts.osf_tick_layout(n)`` from the torque
+      controller's last 1 kHz tick. When it has a value, ``J``, ``Jbar``, ``N`` and the
+      tool pose come from it (the OSF terms are computed once per tick, not once per
+      consumer); otherwise they are computed here from the controller plant at the current
+      ``q``. A tick whose ``R_WT`` is all zero (the publisher has not ticked yet) counts as
+      no value.
+    - ``base_velocity`` (3: the velocity joints'): ``dq`` on ``velocity_joints`` in that
+      order (the PUMA's ``[xdot m/s, ydot m/s, thetadot rad/s]`` in world), for the base
+      velocity servo.
+    - ``joint_velocity`` (9: n): the full ``dq``, for logging (the torque joints' part is
+      not applied).
     - ``diagnostics``: see :attr:`DIAGNOSTICS`.
 
     Periodic discrete update every ``config.period_s`` (offset 0); all outputs are state,
@@ -179,11 +184,13 @@ class NullSpaceVelocityController(LeafSystem):
         super().__init__()
         self._config = (config if config is not None else VelocityControllerConfig()).validate()
         plant = controller_plant.plant
-        if plant.num_positions() != NUM_JOINTS or plant.num_velocities() != NUM_JOINTS:
-            raise ValueError(
-                f"controller_plant must have {NUM_JOINTS} positions and velocities, got "
-                f"{plant.num_positions()} and {plant.num_velocities()}"
-            )
+        n = controller_plant.num_joints
+        self._n = n
+        self._base = controller_plant.velocity_indices
+        self._zero = np.zeros(n)
+        posture = posture_layout(n)
+        tick = osf_tick_layout(n)
+        self._tick_slices = tick.slices()
         self._plant = plant
         self._tool_tip = controller_plant.tool_tip
         self._world = plant.world_frame()
@@ -193,23 +200,23 @@ class NullSpaceVelocityController(LeafSystem):
         # read from it outlives the tick.
         self._scratch = controller_plant.context.Clone()
 
-        self._state_port = self.DeclareVectorInputPort(name="state", size=_STATE_SIZE)
+        self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
         self._task_port = self.DeclareVectorInputPort(
             name="task_reference", size=TaskReference.size()
         )
         self._posture_port = self.DeclareVectorInputPort(
-            name="posture_reference", size=PostureReference.size()
+            name="posture_reference", size=posture.size()
         )
-        self._osf_tick_port = self.DeclareVectorInputPort(name="osf_tick", size=OsfTick.size())
+        self._osf_tick_port = self.DeclareVectorInputPort(name="osf_tick", size=tick.size())
 
-        self._dq_index = self.DeclareDiscreteState(NUM_JOINTS)
+        self._dq_index = self.DeclareDiscreteState(n)
         self._diagnostics_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._config.period_s, offset_sec=0.0, update=self._update
         )
         self._base_velocity_port = self.DeclareVectorOutputPort(
             name="base_velocity",
-            size=NUM_BASE,
+            size=len(self._base),
             calc=self._calc_base_velocity,
             prerequisites_of_calc={self.discrete_state_ticket(self._dq_index)},
         )
@@ -235,14 +242,15 @@ class NullSpaceVelocityController(LeafSystem):
         # first tick (at t = 0 both controllers update together and this one reads it).
         if tick is not None and not np.isfinite(tick).all():
             return None
-        if tick is not None and np.any(tick[_TICK["R_WT"]]):
-            p_WT = tick[_TICK["p_WT"]]
-            R_WT = tick[_TICK["R_WT"]].reshape(3, 3)
-            Jbar = tick[_TICK["Jbar"]].reshape(NUM_JOINTS, TASK_DIM)
-            N = tick[_TICK["N"]].reshape(NUM_JOINTS, NUM_JOINTS)
-            q_offset = float(np.abs(q - tick[_TICK["q"]]).max())
+        s, n = self._tick_slices, self._n
+        if tick is not None and np.any(tick[s["R_WT"]]):
+            p_WT = tick[s["p_WT"]]
+            R_WT = tick[s["R_WT"]].reshape(3, 3)
+            Jbar = tick[s["Jbar"]].reshape(n, TASK_DIM)
+            N = tick[s["N"]].reshape(n, n)
+            q_offset = float(np.abs(q - tick[s["q"]]).max())
             if self._config.base_inverse == "pseudo_inverse":
-                Jbar = self._pseudo_inverse(tick[_TICK["J"]].reshape(TASK_DIM, NUM_JOINTS))
+                Jbar = self._pseudo_inverse(tick[s["J"]].reshape(TASK_DIM, n))
             return p_WT, R_WT, Jbar, N, 1.0, q_offset, False
         plant, scratch = self._plant, self._scratch
         plant.SetPositions(scratch, q)
@@ -281,12 +289,12 @@ class NullSpaceVelocityController(LeafSystem):
         finite = np.isfinite(state).all() and np.isfinite(task).all()
         if not (finite and np.isfinite(posture).all()):
             diagnostics[_DIAG["nonfinite"]] = 1.0
-            return np.zeros(NUM_JOINTS), diagnostics
-        q = state[:NUM_JOINTS]
+            return self._zero.copy(), diagnostics
+        q = state[: self._n]
         quantities = self._osf_quantities(context, q)
         if quantities is None:
             diagnostics[_DIAG["nonfinite"]] = 1.0
-            return np.zeros(NUM_JOINTS), diagnostics
+            return self._zero.copy(), diagnostics
         p_WT, R_WT, Jbar, N, used_tick, q_offset, floored = quantities
         dq, e_R, e_p = resolved_rate_command(
             p_WT=p_WT,
@@ -307,10 +315,11 @@ class NullSpaceVelocityController(LeafSystem):
         if self._config.base_inverse == "none":
             # Uncoordinated: the base follows its posture path alone; the arm is the torque
             # loop's (no arm command to log or to feed the friction feed-forward).
-            dq = np.concatenate([posture_velocity(q, posture)[:NUM_BASE], _ZERO_ARM])
+            dq = self._zero.copy()
+            dq[self._base] = posture_velocity(q, posture)[self._base]
         if not np.isfinite(dq).all():
             diagnostics[_DIAG["nonfinite"]] = 1.0
-            return np.zeros(NUM_JOINTS), diagnostics
+            return self._zero.copy(), diagnostics
         return dq, diagnostics
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
@@ -320,4 +329,4 @@ class NullSpaceVelocityController(LeafSystem):
 
     def _calc_base_velocity(self, context: Context, output: BasicVector) -> None:
         dq = context.get_discrete_state(self._dq_index).get_value()
-        output.SetFromVector(dq[:NUM_BASE])
+        output.SetFromVector(dq[self._base])

@@ -42,12 +42,7 @@ import warnings
 import numba
 import numpy as np
 
-from mobile_osf.controllers.friction import (
-    COULOMB_MOTOR_NEGATIVE_NM,
-    COULOMB_MOTOR_POSITIVE_NM,
-    GEAR_RATIOS,
-)
-from mobile_osf.controllers.layouts import NUM_ARM, NUM_BASE, NUM_JOINTS, TaskReference
+from mobile_osf.controllers.layouts import TaskReference
 
 _uncached: list[str] = []
 
@@ -73,8 +68,11 @@ def _jit(function):
 # --- Parameter vector: the controller's constants, packed once at construction ----------
 
 _SCALARS = (
-    "base_locked",  # 1.0: the law runs on the arm's 6 joints alone
-    "base_torque",  # 1.0: the base takes Gamma[0:3] (null-space torques on its joints too)
+    "num_joints",  # n, the robot's joints (ControllerPlant.num_joints)
+    "num_torque",  # na, its torque-controlled joints
+    "num_law",  # nj, the joints the law runs on: n, or na with a locked base
+    "base_locked",  # 1.0: the law runs on the torque-controlled joints alone
+    "base_torque",  # 1.0: the velocity joints take Gamma too (null-space torques on them)
     "base_null_rate",
     "period_s",
     "kp",  # wn^2
@@ -110,20 +108,30 @@ _SCALARS = (
     "stribeck_velocity_radps",
     "smoothing_radps",
 )
-_VECTORS = (
+_FIXED_VECTORS = (
     ("kp_wrench", 6),
     ("ki_wrench", 6),
     ("kv_wrench", 6),
     ("integral_limit", 6),
-    ("damping", NUM_JOINTS),
-    ("effort_limits", NUM_ARM),
-    ("torque_step", NUM_ARM),
-    ("coulomb_positive", NUM_ARM),
-    ("coulomb_negative", NUM_ARM),
-    ("gear_sign", NUM_ARM),
-    ("limit_band_low", NUM_JOINTS),  # lower position limit + joint_limit_margin_rad
-    ("limit_band_high", NUM_JOINTS),  # upper position limit - joint_limit_margin_rad
 )
+# The robot's vectors, after the fixed part, each sized by n, na or nj ("n", "na", "nj");
+# their offsets are runtime (scalars "at_<name>"), so one compiled kernel serves any robot.
+_ROBOT_VECTORS = (
+    ("law_index", "nj"),  # the law's k-th joint: its index in q
+    ("arm_index", "na"),  # the i-th torque-controlled joint: its index in q
+    ("arm_in_law", "na"),  # the i-th torque-controlled joint: its row among the law's joints
+    ("law_row", "n"),  # a joint of q: its row among the law's joints, -1 if not in the law
+    ("is_base", "n"),  # a joint of q: 1.0 if velocity-controlled
+    ("damping", "n"),
+    ("effort_limits", "na"),
+    ("torque_step", "na"),
+    ("coulomb_positive", "na"),
+    ("coulomb_negative", "na"),
+    ("gear_sign", "na"),
+    ("limit_band_low", "n"),  # lower position limit + joint_limit_margin_rad
+    ("limit_band_high", "n"),  # upper position limit - joint_limit_margin_rad
+)
+_SCALARS = _SCALARS + tuple(f"at_{name}" for name, _ in _ROBOT_VECTORS)
 
 
 def _offsets(fields):
@@ -134,10 +142,23 @@ def _offsets(fields):
     return out, start
 
 
-P, PARAMS_SIZE = _offsets([(name, 1) for name in _SCALARS] + list(_VECTORS))
-"""Offset of each constant in the parameter vector, and its size."""
+P, FIXED_SIZE = _offsets([(name, 1) for name in _SCALARS] + list(_FIXED_VECTORS))
+"""Offset of each scalar and fixed-size vector in the parameter vector, and the size of that
+part; the robot's vectors follow it (their offsets are the ``at_<name>`` scalars)."""
+
+
+def robot_offsets(n: int, na: int, nj: int) -> tuple[dict[str, int], int]:
+    """Offsets of the robot's vectors in the parameter vector of a robot with n joints, na
+    torque-controlled, the law on nj; and the vector's whole size."""
+    sizes = {"n": n, "na": na, "nj": nj}
+    out, size = _offsets([(name, sizes[kind]) for name, kind in _ROBOT_VECTORS])
+    return {name: FIXED_SIZE + offset for name, offset in out.items()}, FIXED_SIZE + size
+
 
 # Module-level integer constants are frozen into the compiled code.
+_NUM_JOINTS = P["num_joints"]
+_NUM_TORQUE = P["num_torque"]
+_NUM_LAW = P["num_law"]
 _BASE_LOCKED = P["base_locked"]
 _BASE_TORQUE = P["base_torque"]
 _BASE_NULL_RATE = P["base_null_rate"]
@@ -178,14 +199,19 @@ _KP_W = P["kp_wrench"]
 _KI_W = P["ki_wrench"]
 _KV_W = P["kv_wrench"]
 _INT_LIMIT = P["integral_limit"]
-_DAMPING = P["damping"]
-_EFFORT = P["effort_limits"]
-_STEP = P["torque_step"]
-_C_POS = P["coulomb_positive"]
-_C_NEG = P["coulomb_negative"]
-_G_SIGN = P["gear_sign"]
-_BAND_LOW = P["limit_band_low"]
-_BAND_HIGH = P["limit_band_high"]
+_AT_LAW_INDEX = P["at_law_index"]
+_AT_ARM_INDEX = P["at_arm_index"]
+_AT_ARM_IN_LAW = P["at_arm_in_law"]
+_AT_LAW_ROW = P["at_law_row"]
+_AT_IS_BASE = P["at_is_base"]
+_AT_DAMPING = P["at_damping"]
+_AT_EFFORT = P["at_effort_limits"]
+_AT_STEP = P["at_torque_step"]
+_AT_C_POS = P["at_coulomb_positive"]
+_AT_C_NEG = P["at_coulomb_negative"]
+_AT_G_SIGN = P["at_gear_sign"]
+_AT_BAND_LOW = P["at_limit_band_low"]
+_AT_BAND_HIGH = P["at_limit_band_high"]
 
 
 def pack_params(
@@ -196,14 +222,19 @@ def pack_params(
     torque_step,
     limit_band,
     *,
+    torque_indices,
+    velocity_indices,
+    friction=None,
     base_locked: bool,
     base_torque: bool = False,
 ) -> np.ndarray:
     """The parameter vector of :func:`tick` (validated OsfGains and
-    FrictionCompensationConfig, the model's joint damping (9), effort limits (6), the
-    largest torque change per tick (6, inf without a rate limit) and the joint-limit
-    potential's band (lower + margin, upper - margin; 9 each, infinite on unlimited
-    joints))."""
+    FrictionCompensationConfig, the model's joint damping (n), the torque joints' effort
+    limits (na), the largest torque change per tick (na, inf without a rate limit), the
+    joint-limit potential's band (lower + margin, upper - margin; n each, infinite on
+    unlimited joints), the indices in q of the torque- and the velocity-controlled joints
+    (ControllerPlant.torque_indices, velocity_indices) and the torque joints' FrictionTable
+    (None: no joint friction feed-forward, which must then be off))."""
     from mobile_osf.controllers.osf_torque_controller import (
         EDGE_ARMED,
         EDGE_RELEASE_S,
@@ -213,8 +244,25 @@ def pack_params(
     )
 
     g, comp, model = gains, compensation, compensation.joint_model
-    out = np.zeros(PARAMS_SIZE)
+    arm = np.asarray(torque_indices, dtype=np.int64)
+    base = np.asarray(velocity_indices, dtype=np.int64)
+    n, na = arm.size + base.size, arm.size
+    if sorted(np.concatenate([arm, base]).tolist()) != list(range(n)):
+        raise ValueError("torque_indices and velocity_indices must partition 0..n-1")
+    if comp.joint and friction is None:
+        raise ValueError("the joint friction feed-forward needs the robot's friction table")
+    law = arm if base_locked else np.arange(n)
+    nj = law.size
+    law_row = np.full(n, -1.0)
+    law_row[law] = np.arange(nj)
+    is_base = np.zeros(n)
+    is_base[base] = 1.0
+    at, size = robot_offsets(n, na, nj)
+    out = np.zeros(size)
     scalars = {
+        "num_joints": n,
+        "num_torque": na,
+        "num_law": nj,
         "base_locked": 1.0 if base_locked else 0.0,
         "base_torque": 1.0 if base_torque else 0.0,
         "base_null_rate": g.base_null_rate,
@@ -254,33 +302,50 @@ def pack_params(
         "stribeck_velocity_radps": model.stribeck_velocity_radps,
         "smoothing_radps": model.smoothing_radps,
     }
+    scalars.update({f"at_{name}": at[name] for name, _ in _ROBOT_VECTORS})
     assert tuple(scalars) == _SCALARS
     for name, value in scalars.items():
         out[P[name]] = float(value)
-    vectors = {
+    fixed = {
         "kp_wrench": [g.kp_moment] * 3 + [g.kp_force] * 3,
         "ki_wrench": [g.ki_moment] * 3 + [g.ki_force] * 3,
         "kv_wrench": [g.kv_moment] * 3 + [g.kv_force] * 3,
         "integral_limit": [g.moment_integral_limit] * 3 + [g.force_integral_limit] * 3,
+    }
+    for name, size in _FIXED_VECTORS:
+        value = np.asarray(fixed[name], dtype=np.float64)
+        assert value.shape == (size,), name
+        out[P[name] : P[name] + size] = value
+    no_friction = np.zeros(na)
+    robot = {
+        "law_index": law,
+        "arm_index": arm,
+        "arm_in_law": law_row[arm],
+        "law_row": law_row,
+        "is_base": is_base,
         "damping": damping,
         "effort_limits": effort_limits,
         "torque_step": torque_step,
-        "coulomb_positive": COULOMB_MOTOR_POSITIVE_NM,
-        "coulomb_negative": COULOMB_MOTOR_NEGATIVE_NM,
-        "gear_sign": np.sign(GEAR_RATIOS),
+        "coulomb_positive": no_friction if friction is None else friction.coulomb_positive_Nm,
+        "coulomb_negative": no_friction if friction is None else friction.coulomb_negative_Nm,
+        "gear_sign": no_friction if friction is None else friction.motor_sign,
         # Finite stand-ins for the unlimited joints' infinite band: no joint reaches 1e300.
         "limit_band_low": np.clip(limit_band[0], -1e300, 1e300),
         "limit_band_high": np.clip(limit_band[1], -1e300, 1e300),
     }
-    for name, size in _VECTORS:
-        value = np.asarray(vectors[name], dtype=np.float64)
-        assert value.shape == (size,), name
-        out[P[name] : P[name] + size] = value
+    sizes = {"n": n, "na": na, "nj": nj}
+    for name, kind in _ROBOT_VECTORS:
+        value = np.asarray(robot[name], dtype=np.float64)
+        assert value.shape == (sizes[kind],), name
+        out[at[name] : at[name] + sizes[kind]] = value
     return out
 
 
-NUM_DIAGNOSTICS = 37
-"""len(osf_torque_controller.DIAGNOSTICS); checked there."""
+def num_diagnostics(num_torque: int) -> int:
+    """len(osf_torque_controller.diagnostic_names(num_torque)); checked there: 31 entries
+    and one saturation flag per torque-controlled joint."""
+    return 31 + num_torque
+
 
 _REF = TaskReference.slices()
 _R_P_WD = _REF["p_WD"].start
@@ -584,27 +649,49 @@ def tick(
 ):
     """One tick of the law from Drake's results, on the controller's six state groups.
 
-    ``x`` [q; v] (18), ``wrench_W`` (6) and ``ref`` (TaskReference) are the inputs, finite
-    (see :func:`inputs_finite`); ``M`` (9 x 9) CalcMassMatrix, ``J`` (6 x 9)
+    For a robot of n joints, na of them torque-controlled (the sizes and the joint split are
+    in ``params``): ``x`` [q; v] (2n), ``wrench_W`` (6) and ``ref`` (TaskReference) are the
+    inputs, finite (see :func:`inputs_finite`); ``M`` (n x n) CalcMassMatrix, ``J`` (6 x n)
     CalcJacobianSpatialVelocity, ``Jdot_v`` (6) CalcBiasSpatialAcceleration's coefficients,
-    ``bias`` (9) CalcBiasTerm, ``gravity_forces`` (9) CalcGravityGeneralizedForces,
+    ``bias`` (n) CalcBiasTerm, ``gravity_forces`` (n) CalcGravityGeneralizedForces,
     ``X_WT`` (3 x 4) the tool pose [R | p], all at ``x`` on the controller's model;
-    ``posture`` (PostureReference, read if ``has_posture``); ``v_command`` (9, read if
+    ``posture`` (PostureReference of n, read if ``has_posture``); ``v_command`` (n, read if
     ``use_command``: the joint feed-forward then follows it); ``params``
-    (:func:`pack_params`). The last six are the state groups (arm torque, diagnostics, osf
-    tick, integral, contact, Gamma): ``torque``, ``integral`` and ``contact`` are read as
-    the state before the tick, then all six are overwritten with the state after it.
+    (:func:`pack_params`). The last six are the state groups (arm torque (na), diagnostics,
+    osf tick, integral, contact, Gamma (n)): ``torque``, ``integral`` and ``contact`` are
+    read as the state before the tick, then all six are overwritten with the state after it.
     """
     integral_before = integral.copy()
     contact_state = contact.copy()
     tau_prev = torque.copy()
-    n = NUM_JOINTS
-    nb = NUM_BASE
     p = params
-    base_locked = p[_BASE_LOCKED] > 0.5
-    j0 = nb if base_locked else 0
-    nj = n - j0
-    arm0 = nb - j0  # row of the first arm joint among the law's joints
+    n = int(p[_NUM_JOINTS])
+    na = int(p[_NUM_TORQUE])
+    nj = int(p[_NUM_LAW])
+    # Which joints of q the law runs on (law), which take torque (arm), and back.
+    law = np.empty(nj, dtype=np.int64)
+    at = int(p[_AT_LAW_INDEX])
+    for k in range(nj):
+        law[k] = int(p[at + k])
+    arm = np.empty(na, dtype=np.int64)
+    arm_in_law = np.empty(na, dtype=np.int64)
+    at = int(p[_AT_ARM_INDEX])
+    at2 = int(p[_AT_ARM_IN_LAW])
+    for i in range(na):
+        arm[i] = int(p[at + i])
+        arm_in_law[i] = int(p[at2 + i])
+    law_row = np.empty(n, dtype=np.int64)
+    is_base = np.empty(n, dtype=np.bool_)
+    at = int(p[_AT_LAW_ROW])
+    at2 = int(p[_AT_IS_BASE])
+    for i in range(n):
+        law_row[i] = int(p[at + i])
+        is_base[i] = p[at2 + i] > 0.5
+    at_damping = int(p[_AT_DAMPING])
+    at_effort = int(p[_AT_EFFORT])
+    at_step = int(p[_AT_STEP])
+    at_band_low = int(p[_AT_BAND_LOW])
+    at_band_high = int(p[_AT_BAND_HIGH])
     period = p[_PERIOD]
 
     q = x[:n]
@@ -614,7 +701,7 @@ def tick(
     b = np.empty(n)
     grav = np.empty(n)
     for i in range(n):
-        b[i] = bias[i] + p[_DAMPING + i] * v[i]
+        b[i] = bias[i] + p[at_damping + i] * v[i]
         grav[i] = -gravity_forces[i]
     R_WT = X_WT[:, :3]
     p_WT = X_WT[:, 3]
@@ -627,11 +714,11 @@ def tick(
     J_j = np.empty((6, nj))
     for r in range(6):
         for c in range(nj):
-            J_j[r, c] = J[r, j0 + c]
+            J_j[r, c] = J[r, law[c]]
     M_j = np.empty((nj, nj))
     for r in range(nj):
         for c in range(nj):
-            M_j[r, c] = M[j0 + r, j0 + c]
+            M_j[r, c] = M[law[r], law[c]]
 
     # osf.osf_terms: Lambda, Jbar, N, bounded through the length-scaled eigenvalues.
     Minv_JT = np.empty((nj, 6))
@@ -931,8 +1018,8 @@ def tick(
         sb = 0.0
         sg = 0.0
         for k in range(nj):
-            sb += Jbar[k, r] * b[j0 + k]
-            sg += Jbar[k, r] * grav[j0 + k]
+            sb += Jbar[k, r] * b[law[k]]
+            sg += Jbar[k, r] * grav[law[k]]
         sl = 0.0
         for k in range(6):
             sl += Lam[r, k] * Jdot_v[k]
@@ -987,11 +1074,11 @@ def tick(
         else:
             value = -null_d * v[i]
         value += grav[i]
-        if i >= nb and limit_k > 0.0:
-            depth = min(q[i] - p[_BAND_LOW + i], 0.0) + max(q[i] - p[_BAND_HIGH + i], 0.0)
+        if not is_base[i] and limit_k > 0.0:
+            depth = min(q[i] - p[at_band_low + i], 0.0) + max(q[i] - p[at_band_high + i], 0.0)
             limit_push[i] = -limit_k * depth
             value += limit_push[i]
-        if i < nb:
+        if is_base[i]:
             value = 0.0
             if base_torque:
                 e_b = v[i]
@@ -1007,47 +1094,52 @@ def tick(
             s += J_j[k, r] * F[k]
         s0 = 0.0
         for k in range(nj):
-            s0 += Nj[k, r] * Gamma0[j0 + k]
-        Gamma[j0 + r] = s + s0
+            s0 += Nj[k, r] * Gamma0[law[k]]
+        Gamma[law[r]] = s + s0
     # What of the joint-limit potential reaches the arm's joints through N^T.
     limit_torque = 0.0
     if limit_k > 0.0:
         for r in range(nj):
-            if j0 + r < nb:
+            if is_base[law[r]]:
                 continue
             s0 = 0.0
             for k in range(nj):
-                s0 += Nj[k, r] * limit_push[j0 + k]
+                s0 += Nj[k, r] * limit_push[law[k]]
             if abs(s0) > limit_torque:
                 limit_torque = abs(s0)
     joint_ff = 0.0
     if p[_JOINT_FF] > 0.5:
         # friction.friction_torque(v, model, include_viscous=False), negated.
-        for i in range(NUM_ARM):
-            vi = v_command[nb + i] if use_command else v[nb + i]
-            if p[_G_SIGN + i] * vi >= 0.0:
-                coulomb = p[_C_POS + i] * p[_COULOMB_SCALE]
+        at_c_pos = int(p[_AT_C_POS])
+        at_c_neg = int(p[_AT_C_NEG])
+        at_g_sign = int(p[_AT_G_SIGN])
+        for i in range(na):
+            vi = v_command[arm[i]] if use_command else v[arm[i]]
+            if p[at_g_sign + i] * vi >= 0.0:
+                coulomb = p[at_c_pos + i] * p[_COULOMB_SCALE]
             else:
-                coulomb = p[_C_NEG + i] * p[_COULOMB_SCALE]
+                coulomb = p[at_c_neg + i] * p[_COULOMB_SCALE]
             ratio = vi / p[_STRIBECK]
             level = coulomb * (1.0 + p[_STICTION_M1] * math.exp(-(ratio * ratio)))
             tau_ff = level * math.tanh(vi / p[_SMOOTHING])
-            Gamma[nb + i] += tau_ff
+            Gamma[arm[i]] += tau_ff
             # The largest |tau_ff|, NaN if any is (as numpy's max).
             magnitude = abs(tau_ff)
             if i == 0 or magnitude > joint_ff or math.isnan(magnitude):
                 joint_ff = magnitude
 
     # Saturation (osf.saturate: a non-finite entry becomes 0, flagged), then the rate limit.
-    tau_cmd = Gamma[nb:]
-    tau = np.empty(NUM_ARM)
-    saturated = np.empty(NUM_ARM, dtype=np.bool_)
-    rate_limited = np.empty(NUM_ARM, dtype=np.bool_)
-    tau_sat = np.empty(NUM_ARM)
+    tau_cmd = np.empty(na)
+    for i in range(na):
+        tau_cmd[i] = Gamma[arm[i]]
+    tau = np.empty(na)
+    saturated = np.empty(na, dtype=np.bool_)
+    rate_limited = np.empty(na, dtype=np.bool_)
+    tau_sat = np.empty(na)
     any_limited = False
     num_rate_limited = 0
-    for i in range(NUM_ARM):
-        limit = p[_EFFORT + i]
+    for i in range(na):
+        limit = p[at_effort + i]
         t_i = tau_cmd[i]
         if math.isfinite(t_i):
             saturated[i] = abs(t_i) > limit
@@ -1056,7 +1148,7 @@ def tick(
             saturated[i] = True
             sat_i = min(max(0.0, -limit), limit)
         tau_sat[i] = sat_i
-        step = p[_STEP + i]
+        step = p[at_step + i]
         tau[i] = min(max(sat_i, tau_prev[i] - step), tau_prev[i] + step)
         rate_limited[i] = tau[i] != sat_i
         if rate_limited[i]:
@@ -1073,23 +1165,23 @@ def tick(
                 for k in range(6):
                     s += Lam[r, k] * R6[k, c]
                 LR[r, c] = s
-        sens = np.empty((NUM_ARM, 6))
-        for r in range(NUM_ARM):
+        sens = np.empty((na, 6))
+        for r in range(na):
             for c in range(6):
                 s = 0.0
                 for k in range(6):
-                    s += J_j[k, arm0 + r] * LR[k, c]
+                    s += J_j[k, arm_in_law[r]] * LR[k, c]
                 sens[r, c] = s * -p[_KI_W + c]
         any_held = False
         for c in range(6):
             column_max = 0.0
-            for r in range(NUM_ARM):
-                column_max = max(column_max, abs(sens[r, c]) / p[_EFFORT + r])
+            for r in range(na):
+                column_max = max(column_max, abs(sens[r, c]) / p[at_effort + r])
             delta = integral[c] - integral_before[c]
             hit = False
-            for r in range(NUM_ARM):
+            for r in range(na):
                 limited = saturated[r]
-                relevant = abs(sens[r, c]) / p[_EFFORT + r] >= 0.1 * column_max
+                relevant = abs(sens[r, c]) / p[at_effort + r] >= 0.1 * column_max
                 excess = tau_cmd[r] - tau_sat[r]
                 if limited and relevant and (sens[r, c] * delta) * excess > 0:
                     hit = True
@@ -1101,7 +1193,7 @@ def tick(
                     integral[c] = integral_before[c]
 
     # Outputs.
-    for i in range(NUM_ARM):
+    for i in range(na):
         torque[i] = tau[i]
     d = diagnostics
     for i in range(3):
@@ -1112,22 +1204,23 @@ def tick(
     d[12] = 1.0 if in_contact else 0.0
     d[13] = eigenvalues[0]
     d[14] = 1.0 if floored else 0.0
-    for i in range(NUM_ARM):
+    for i in range(na):
         d[15 + i] = 1.0 if saturated[i] else 0.0
-    d[21] = 0.0
-    d[22] = joint_ff
-    d[23] = surface_ff
-    d[24] = float(num_rate_limited)
+    o = 15 + na  # after the saturation flags (one per torque joint)
+    d[o] = 0.0
+    d[o + 1] = joint_ff
+    d[o + 2] = surface_ff
+    d[o + 3] = float(num_rate_limited)
     for i in range(6):
-        d[25 + i] = 1.0 if held[i] else 0.0
-    d[31] = 1.0 if accel_clipped else 0.0
-    d[32] = ramp
-    d[33] = cop
-    d[34] = edge
-    d[35] = 1.0 if bounded else 0.0
-    d[36] = limit_torque
-    # The tick (layouts.OsfTick): q, p_WT, R_WT, V_WT, J, Jbar and N over all 9 joints (a
-    # locked base gets no share of Jbar or N).
+        d[o + 4 + i] = 1.0 if held[i] else 0.0
+    d[o + 10] = 1.0 if accel_clipped else 0.0
+    d[o + 11] = ramp
+    d[o + 12] = cop
+    d[o + 13] = edge
+    d[o + 14] = 1.0 if bounded else 0.0
+    d[o + 15] = limit_torque
+    # The tick (layouts.osf_tick_layout): q, p_WT, R_WT, V_WT, J, Jbar and N over all the
+    # robot's joints in the order of q (a locked base gets no share of Jbar or N).
     out = osf_tick
     o = 0
     for i in range(n):
@@ -1149,11 +1242,12 @@ def tick(
     o += 6 * n
     for r in range(n):
         for c in range(6):
-            out[o + 6 * r + c] = Jbar[r - j0, c] if r >= j0 else 0.0
+            out[o + 6 * r + c] = Jbar[law_row[r], c] if law_row[r] >= 0 else 0.0
     o += 6 * n
     for r in range(n):
         for c in range(n):
-            out[o + n * r + c] = Nj[r - j0, c - j0] if (r >= j0 and c >= j0) else 0.0
+            inside = law_row[r] >= 0 and law_row[c] >= 0
+            out[o + n * r + c] = Nj[law_row[r], law_row[c]] if inside else 0.0
     # integral already holds the new integral.
     contact[0] = 1.0 if in_contact else 0.0
     contact[1] = 0.0 if in_contact else above_s
@@ -1183,16 +1277,14 @@ def cache_is_cold() -> bool:
 # cached _frozen_layout returns them as compiled; when they differ from the imports now,
 # every kernel function is recompiled (and re-cached).
 _LAYOUT = (
-    NUM_ARM, NUM_BASE, NUM_JOINTS, _R_P_WD, _R_R_WD, _R_V_WD, _R_A_WD, _R_POS_MASK,
-    _R_WRENCH_D, _R_MOTION_MASK, _R_IN_TOOL,
+    _R_P_WD, _R_R_WD, _R_V_WD, _R_A_WD, _R_POS_MASK, _R_WRENCH_D, _R_MOTION_MASK, _R_IN_TOOL,
 )  # fmt: skip
 
 
 @_jit
 def _frozen_layout():
     return (
-        NUM_ARM, NUM_BASE, NUM_JOINTS, _R_P_WD, _R_R_WD, _R_V_WD, _R_A_WD, _R_POS_MASK,
-        _R_WRENCH_D, _R_MOTION_MASK, _R_IN_TOOL,
+        _R_P_WD, _R_R_WD, _R_V_WD, _R_A_WD, _R_POS_MASK, _R_WRENCH_D, _R_MOTION_MASK, _R_IN_TOOL,
     )  # fmt: skip
 
 

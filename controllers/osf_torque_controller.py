@@ -15,11 +15,9 @@ from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import FrictionModelConfig, friction_torque
 from mobile_osf.controllers.layouts import (
     NUM_ARM,
-    NUM_BASE,
-    NUM_JOINTS,
-    OsfTick,
-    PostureReference,
     TaskReference,
+    osf_tick_layout,
+    posture_layout,
 )
 
 
@@ -223,7 +221,17 @@ class FrictionCompensationConfig(Config, prefix="friction_compensation"):
     surface_smoothing_mps: float = rng(0.005, low=0, low_open=True, high=1, unit="m/s")
 
 
-DIAGNOSTICS = (
+def diagnostic_names(num_torque_joints: int) -> tuple[str, ...]:
+    """The names of the ``diagnostics`` entries of a controller whose robot has
+    ``num_torque_joints`` torque-controlled joints (one saturation flag each)."""
+    return (
+        _DIAGNOSTICS_HEAD
+        + tuple(f"sat{i}" for i in range(1, num_torque_joints + 1))
+        + _DIAGNOSTICS_TAIL
+    )
+
+
+_DIAGNOSTICS_HEAD = (
     # Position error p - p_d in world (masked), m, and orientation error (rotation vector), rad.
     "ex", "ey", "ez", "erx", "ery", "erz",
     # Wrench error (measured - desired) in the task frame, [m; f], on force axes, else 0.
@@ -232,8 +240,11 @@ DIAGNOSTICS = (
     "in_contact",
     # Smallest eigenvalue of J A^-1 J^T and 1 when the singularity floor was active.
     "min_eig", "floored",
-    # 1 where the arm torque was clipped at its effort limit (6), 1 if any input was non-finite.
-    "sat1", "sat2", "sat3", "sat4", "sat5", "sat6", "nonfinite",
+)  # fmt: skip
+_DIAGNOSTICS_TAIL = (
+    # 1 where the arm torque was clipped at its effort limit (sat1..satN, one per torque
+    # joint, before this), 1 if any input was non-finite.
+    "nonfinite",
     # Friction feed-forward: largest |joint torque| added, N m, and |tool-surface force|, N.
     "joint_ff_Nm", "surface_ff_N",
     # Number of arm joints whose torque the rate limit held back; 1 where a force/moment
@@ -249,6 +260,9 @@ DIAGNOSTICS = (
     # arm gets), N m; 0 when no joint is within the margin or the potential is off.
     "joint_limit_Nm",
 )  # fmt: skip
+
+DIAGNOSTICS = diagnostic_names(NUM_ARM)
+"""The diagnostics of the built-in robot's controller (the PUMA's six torque joints)."""
 
 
 CONTACT_STATE_SIZE = 13
@@ -288,7 +302,7 @@ def compiled_default() -> bool:
 
 
 class OsfTorqueController(LeafSystem):
-    """Operational-space force/motion control of ``tool_tip`` over all 9 joints.
+    """Operational-space force/motion control of ``tool_tip`` over all the robot's joints.
 
     .. pydrake_system::
 
@@ -309,19 +323,23 @@ class OsfTorqueController(LeafSystem):
     inertia A, the world Jacobian J of tool_tip, Lambda, Jbar and N, then
     ``Gamma = J^T F + N^T Gamma0`` (Gamma0: gravity, posture stiffness, joint damping) with
     ``F = Lambda (Omega F*_motion + Omegabar F*_force) + mu + p + Omegabar F_desired``.
-    ``arm_torque`` is ``Gamma[3:9]`` clipped at the effort limits, held between ticks;
-    ``Gamma[0:3]`` is discarded since the base only takes velocity commands.
+    ``arm_torque`` is Gamma on the torque-controlled joints (``controller_plant``'s
+    ``torque_joints``, in that order) clipped at their effort limits, held between ticks;
+    Gamma on the velocity-controlled joints is discarded since the base only takes velocity
+    commands. The sizes below are those of the PUMA on the XR4000 (n = 9 joints, 6 of them
+    torque-controlled); for another robot they are its own (``controller_plant``).
 
-    Inputs: ``state`` [q; v] (18); ``wrench`` the measured contact wrench [m; f] the tool
-    applies to the environment, about tool_tip, expressed in world (ForceSensor's
+    Inputs: ``state`` [q; v] (18: 2n); ``wrench`` the measured contact wrench [m; f] the
+    tool applies to the environment, about tool_tip, expressed in world (ForceSensor's
     ``wrench_tool_tip``); ``task_reference`` (layouts.TaskReference); ``posture_reference``
-    (layouts.PostureReference, optional: without it there is only joint damping);
-    ``joint_velocity_command`` (9, optional) the velocity controller's ``joint_velocity``,
-    which the joint friction feed-forward follows with ``use_command``.
-    Outputs: ``diagnostics`` (names in :data:`DIAGNOSTICS`) and ``osf_tick``
-    (layouts.OsfTick: this tick's J, Jbar, N and tool pose, for the velocity controller);
-    ``full_torque`` the whole Gamma (9, before saturation, base entries included), for logs
-    and for checking the law against the model's dynamics.
+    (layouts.posture_layout(n), optional: without it there is only joint damping);
+    ``joint_velocity_command`` (9: n, optional) the velocity controller's
+    ``joint_velocity``, which the joint friction feed-forward follows with ``use_command``.
+    Outputs: ``diagnostics`` (names in :attr:`diagnostic_names`; :data:`DIAGNOSTICS` for the
+    PUMA) and ``osf_tick`` (layouts.osf_tick_layout(n): this tick's J, Jbar, N and tool
+    pose, for the velocity controller); ``full_torque`` the whole Gamma (9: n, before
+    saturation, base entries included), for logs and for checking the law against the
+    model's dynamics.
 
     Force axes use a PI on the wrench error with velocity damping and anti-windup; when the
     force along the force-controlled translational axes falls below ``contact_off_N`` the
@@ -346,14 +364,23 @@ class OsfTorqueController(LeafSystem):
     ):
         super().__init__()
         if base_torque and base_locked:
-            raise ValueError("base_torque needs the 9-joint law (base_locked false)")
-        # A torque-controlled base takes Gamma[0:3]: its joints then get null-space torques
-        # too (OsfGains.base_null_rate); otherwise they get none (never applied).
+            raise ValueError("base_torque needs the whole-robot law (base_locked false)")
+        # The joint split: the torque-controlled joints (arm) and the velocity-controlled
+        # ones (base), each an index array into q.
+        n = controller_plant.num_joints
+        self._arm = controller_plant.torque_indices
+        self._base = controller_plant.velocity_indices
+        self._num_torque = controller_plant.num_torque_joints
+        self._friction_table = controller_plant.friction
+        self._diagnostic_names = diagnostic_names(self._num_torque)
+        # A torque-controlled base takes Gamma on its joints: they then get null-space
+        # torques too (OsfGains.base_null_rate); otherwise they get none (never applied).
         self._base_torque = base_torque
         # A base that is held still (never commanded) is not a degree of freedom: the OSF
-        # then runs on the arm's 6 joints alone (the paper's stand-alone PUMA), instead of
-        # assuming base motion that will not happen.
-        self._joints = slice(NUM_BASE, NUM_JOINTS) if base_locked else slice(0, NUM_JOINTS)
+        # then runs on the torque-controlled joints alone (the paper's stand-alone PUMA),
+        # instead of assuming base motion that will not happen.
+        self._joints = self._arm if base_locked else np.arange(n)
+        self._joints_block = np.ix_(self._joints, self._joints)
         self._base_locked = base_locked
         self._gains = gains if gains is not None else OsfGains()
         self._gains.validate()
@@ -363,6 +390,11 @@ class OsfTorqueController(LeafSystem):
             else FrictionCompensationConfig()
         )
         self._compensation.validate()
+        if self._compensation.joint and self._friction_table is None:
+            raise ValueError(
+                "friction_compensation.joint: the robot has no joint friction table "
+                "(ControllerPlant.friction is None); set it false"
+            )
         self._plant = controller_plant.plant
         # Scratch context for the controller's model (the one accepted piece of data on self:
         # it is overwritten from the state input at every tick before any use).
@@ -377,30 +409,31 @@ class OsfTorqueController(LeafSystem):
             self._plant.GetPositionLowerLimits() + margin,
             self._plant.GetPositionUpperLimits() - margin,
         )
-        self._damping = np.zeros(NUM_JOINTS)
+        self._damping = np.zeros(n)
         for index in range(self._plant.num_joints()):
             joint = self._plant.get_joint(JointIndex(index))
             if joint.num_velocities() == 1:
                 self._damping[joint.velocity_start()] = joint.GetDampingVector(self._plant_context)[
                     0
                 ]
-        n = NUM_JOINTS
+        self._posture_layout = posture_layout(n)
+        self._tick_layout = osf_tick_layout(n)
         self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
         self._wrench_port = self.DeclareVectorInputPort(name="wrench", size=6)
         self._task_port = self.DeclareVectorInputPort(
             name="task_reference", size=TaskReference.size()
         )
         self._posture_port = self.DeclareVectorInputPort(
-            name="posture_reference", size=PostureReference.size()
+            name="posture_reference", size=self._posture_layout.size()
         )
-        # Optional: the velocity controller's joint velocity command (9), the speed the
+        # Optional: the velocity controller's joint velocity command (n), the speed the
         # joint friction feed-forward uses when connected (see FrictionCompensationConfig).
         self._joint_velocity_port = self.DeclareVectorInputPort(
             name="joint_velocity_command", size=n
         )
-        self._torque_index = self.DeclareDiscreteState(NUM_ARM)
-        self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
-        self._tick_index = self.DeclareDiscreteState(OsfTick.size())
+        self._torque_index = self.DeclareDiscreteState(self._num_torque)
+        self._diag_index = self.DeclareDiscreteState(len(self._diagnostic_names))
+        self._tick_index = self.DeclareDiscreteState(self._tick_layout.size())
         # Force-error integral in the task frame [m; f]; the contact flag, how long the
         # force has been above contact_on_N while out of contact (the debounce), s, and how
         # long contact has lasted, s, the force setpoint's ramp start (a fraction of it),
@@ -418,7 +451,7 @@ class OsfTorqueController(LeafSystem):
         self.DeclareStateOutputPort("full_torque", self._gamma_index)
         # Hot-path constants (never written after construction): named slices and arrays.
         self._ref = SimpleNamespace(**TaskReference.slices())
-        self._post = SimpleNamespace(**PostureReference.slices())
+        self._post = SimpleNamespace(**self._posture_layout.slices())
         self._origin = np.zeros(3)
         self._eye3 = np.eye(3)
         self._zero6 = np.zeros(6)
@@ -431,14 +464,14 @@ class OsfTorqueController(LeafSystem):
         self._integral_limit = np.array(
             [g.moment_integral_limit] * 3 + [g.force_integral_limit] * 3
         )
-        # Largest torque change per tick (6, N m); inf without a rate limit.
+        # Largest torque change per tick (na, N m); inf without a rate limit.
         self._torque_step = (
             self._effort_limits * (g.period_s / g.torque_rise_s)
             if g.torque_rise_s > 0
-            else np.full(NUM_ARM, np.inf)
+            else np.full(self._num_torque, np.inf)
         )
-        # The arm's rows of J^T (of the joints the law runs on).
-        self._arm_rows = slice(0, NUM_ARM) if base_locked else slice(NUM_BASE, NUM_JOINTS)
+        # The torque joints' rows of J^T (among the joints the law runs on).
+        self._arm_rows = np.arange(self._num_torque) if base_locked else self._arm
         self._max_angular_accel = g.max_task_accel_mps2 / g.task_length_m
         self._kernel = self._load_kernel(compiled)
         if self._kernel is not None:
@@ -472,7 +505,7 @@ class OsfTorqueController(LeafSystem):
         overwritten at every tick before any use: the state is copied in, the kernel
         updates it in place, and it is copied out to the tick's discrete_state."""
         k = self._kernel
-        assert k.NUM_DIAGNOSTICS == len(DIAGNOSTICS)
+        assert k.num_diagnostics(self._num_torque) == len(self._diagnostic_names)
         self._params = k.pack_params(
             self._gains,
             self._compensation,
@@ -480,6 +513,9 @@ class OsfTorqueController(LeafSystem):
             self._effort_limits,
             self._torque_step,
             self._limit_band,
+            torque_indices=self._arm,
+            velocity_indices=self._base,
+            friction=self._friction_table,
             base_locked=self._base_locked,
             base_torque=self._base_torque,
         )
@@ -495,8 +531,8 @@ class OsfTorqueController(LeafSystem):
                 self._gamma_index,
             )
         )
-        self._no_posture = np.zeros(PostureReference.size())
-        self._no_command = np.zeros(NUM_JOINTS)
+        self._no_posture = np.zeros(self._posture_layout.size())
+        self._no_command = np.zeros(len(self._damping))
         self._follow_command = self._compensation.joint and self._compensation.use_command
         self._kV = JacobianWrtVariable.kV
 
@@ -505,27 +541,38 @@ class OsfTorqueController(LeafSystem):
         return self._gains
 
     @property
+    def diagnostic_names(self) -> tuple[str, ...]:
+        """Names of the ``diagnostics`` entries, in order (:func:`diagnostic_names`)."""
+        return self._diagnostic_names
+
+    def diagnostics_index(self, name: str) -> int:
+        """Index of a named entry in this controller's ``diagnostics`` output."""
+        return self._diagnostic_names.index(name)
+
+    @property
     def compiled(self) -> bool:
         """True if the tick runs through the compiled kernel, False for the numpy reference."""
         return self._kernel is not None
 
     def set_initial_torque(self, context: Context, tau: np.ndarray) -> None:
-        """Sets the arm torque held until the first tick (6, N m), e.g. gravity compensation
-        at the initial pose: otherwise the arm falls freely for the first period, and the
-        force sensor reads the tool's inertia as a contact."""
+        """Sets the arm torque held until the first tick (one per torque joint, N m), e.g.
+        gravity compensation at the initial pose: otherwise the arm falls freely for the
+        first period, and the force sensor reads the tool's inertia as a contact."""
         tau = np.asarray(tau, float)
-        if tau.shape != (NUM_ARM,) or not np.all(np.isfinite(tau)):
-            raise ValueError(f"initial torque must be 6 finite values, got {tau!r}")
+        if tau.shape != (self._num_torque,) or not np.all(np.isfinite(tau)):
+            raise ValueError(
+                f"initial torque must be {self._num_torque} finite values, got {tau!r}"
+            )
         context.SetDiscreteState(
             self._torque_index, np.clip(tau, -self._effort_limits, self._effort_limits)
         )
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
-        """The controller model's gravity torque on the arm joints at ``q`` (6, N m)."""
+        """The controller model's gravity torque on the torque joints at ``q`` (N m)."""
         ctx = self._plant_context
         self._plant.SetPositions(ctx, np.asarray(q, float))
-        self._plant.SetVelocities(ctx, np.zeros(NUM_JOINTS))
-        return -self._plant.CalcGravityGeneralizedForces(ctx)[NUM_BASE:]
+        self._plant.SetVelocities(ctx, np.zeros(len(self._damping)))
+        return -self._plant.CalcGravityGeneralizedForces(ctx)[self._arm]
 
     def force_integral(self, context: Context) -> np.ndarray:
         """The force-error integral [m; f] in the task frame, N s (N m s)."""
@@ -604,7 +651,7 @@ class OsfTorqueController(LeafSystem):
         # precomputed in the constructor, and the osf helpers run without their checks
         # (their inputs come from Drake and from validated configuration).
         g = self._gains
-        n = NUM_JOINTS
+        n = len(self._damping)
         x = self._state_port.Eval(context)
         wrench_W = self._wrench_port.Eval(context)
         ref = self._task_port.Eval(context)
@@ -612,9 +659,9 @@ class OsfTorqueController(LeafSystem):
         if not math.isfinite(x.sum() + wrench_W.sum() + ref.sum()):
             # Never pass NaN on: hold zero arm torque (the brakes of a real arm would do
             # better), keep the last tick, and say so.
-            diag = np.zeros(len(DIAGNOSTICS))
-            diag[DIAGNOSTICS.index("nonfinite")] = 1.0
-            discrete_state.set_value(self._torque_index, np.zeros(NUM_ARM))
+            diag = np.zeros(len(self._diagnostic_names))
+            diag[self._diagnostic_names.index("nonfinite")] = 1.0
+            discrete_state.set_value(self._torque_index, np.zeros(self._num_torque))
             discrete_state.set_value(self._diag_index, diag)
             discrete_state.set_value(self._gamma_index, np.zeros(n))
             return
@@ -639,7 +686,11 @@ class OsfTorqueController(LeafSystem):
         j = self._joints
         J_j = J[:, j]
         terms = osf.osf_terms(
-            M[j, j], J_j, eig_floor=g.eig_floor, length_m=g.task_length_m, validate=False
+            M[self._joints_block],
+            J_j,
+            eig_floor=g.eig_floor,
+            length_m=g.task_length_m,
+            validate=False,
         )
 
         s = self._ref
@@ -871,18 +922,20 @@ class OsfTorqueController(LeafSystem):
             low, high = self._limit_band
             depth = np.minimum(q - low, 0.0) + np.maximum(q - high, 0.0)
             limit_push = np.zeros(n)
-            limit_push[NUM_BASE:] = -g.joint_limit_stiffness * depth[NUM_BASE:]
+            arm = self._arm
+            limit_push[arm] = -g.joint_limit_stiffness * depth[arm]
             Gamma0 += limit_push
+        base = self._base
         if self._base_torque:
-            e_b = v[:NUM_BASE].copy()
+            e_b = v[base].copy()
             if has_posture:
                 # The velocity law's dq0 = (k > 0) v_d - k (q - q_d) on the base's joints.
-                k_b = post[ps.k][:NUM_BASE]
-                e_b -= (k_b > 0.0) * post[ps.v_d][:NUM_BASE]
-                e_b += k_b * (q[:NUM_BASE] - post[ps.q_d][:NUM_BASE])
-            Gamma0[:NUM_BASE] = -g.base_null_rate * np.diag(M)[:NUM_BASE] * e_b
+                k_b = post[ps.k][base]
+                e_b -= (k_b > 0.0) * post[ps.v_d][base]
+                e_b += k_b * (q[base] - post[ps.q_d][base])
+            Gamma0[base] = -g.base_null_rate * np.diag(M)[base] * e_b
         else:
-            Gamma0[:NUM_BASE] = 0.0
+            Gamma0[base] = 0.0
         Gamma = np.zeros(n)
         Gamma[j] = osf.torque_command(J_j, F, terms.N, Gamma0[j])
         # What of the joint-limit potential reaches the arm's joints through N^T.
@@ -890,21 +943,23 @@ class OsfTorqueController(LeafSystem):
         if limit_push is not None:
             reached = np.zeros(n)
             reached[j] = terms.N.T @ limit_push[j]
-            limit_torque = float(np.abs(reached[NUM_BASE:]).max())
+            limit_torque = float(np.abs(reached[self._arm]).max())
         joint_ff = 0.0
         if comp.joint:
             # The speed the joints are commanded to move at when the velocity controller's
             # command is connected: it knows a reversal before the encoders do, and does
             # not flip with their noise near rest.
             v_ff = (
-                self._joint_velocity_port.Eval(context)[NUM_BASE:]
+                self._joint_velocity_port.Eval(context)[self._arm]
                 if comp.use_command and self._joint_velocity_port.HasValue(context)
-                else v[NUM_BASE:]
+                else v[self._arm]
             )
-            tau_ff = -friction_torque(v_ff, comp.joint_model, include_viscous=False)
-            Gamma[NUM_BASE:] += tau_ff
+            tau_ff = -friction_torque(
+                v_ff, comp.joint_model, include_viscous=False, table=self._friction_table
+            )
+            Gamma[self._arm] += tau_ff
             joint_ff = float(np.abs(tau_ff).max())
-        tau_cmd = Gamma[NUM_BASE:]
+        tau_cmd = Gamma[self._arm]
         tau_sat, saturated = osf.saturate(tau_cmd, self._effort_limits, validate=False)
         # Torque-rate limit: at most one step per tick from the torque now applied.
         tau_prev = context.get_discrete_state(self._torque_index).get_value()
@@ -930,12 +985,12 @@ class OsfTorqueController(LeafSystem):
             )
             if held.any():
                 integral = np.where(held, integral_before, integral)
-        # Jbar and N over all 9 joints for the tick; a locked base gets no share of either.
+        # Jbar and N over all the joints for the tick; a locked base gets no share of either.
         if self._base_locked:
             Jbar = np.zeros((n, 6))
             Jbar[j] = terms.Jbar
             N = np.zeros((n, n))
-            N[j, j] = terms.N
+            N[self._joints_block] = terms.N
         else:
             Jbar, N = terms.Jbar, terms.N
 
@@ -979,5 +1034,6 @@ class OsfTorqueController(LeafSystem):
 
 
 def diagnostics_index(name: str) -> int:
-    """Index of a named entry in the ``diagnostics`` output."""
+    """Index of a named entry in the built-in robot's ``diagnostics`` output (for any robot:
+    :meth:`OsfTorqueController.diagnostics_index`)."""
     return DIAGNOSTICS.index(name)

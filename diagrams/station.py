@@ -265,7 +265,8 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
         plant=plant,
         context=context,
         tool_tip=plant.GetFrameByName("tool_tip", robot.tool),
-        arm=robot.arm,
+        velocity_joints=models.BASE_JOINTS,
+        torque_joints=models.ARM_JOINTS,
     )
 
 

@@ -65,7 +65,7 @@ def arm_effort_limits() -> np.ndarray:
     return np.array(
         [
             plant.get_joint_actuator(i).effort_limit()
-            for i in plant.GetJointActuatorIndices(model.arm)
+            for i in plant.GetJointActuatorIndices(plant.GetModelInstanceByName("puma560"))
         ]
     )
 

@@ -423,13 +423,17 @@ def test_the_switch_and_the_parameter_layout(model, monkeypatch):
     gains = OsfGains(wn=30.0, max_task_mass_kg=500.0)
     dut = OsfTorqueController(model, gains, base_locked=True, compiled=True)
     P = osf_kernel.P
-    assert dut._params.shape == (osf_kernel.PARAMS_SIZE,)
+    at, size = osf_kernel.robot_offsets(9, 6, 6)  # the law on the arm's 6 joints alone
+    assert dut._params.shape == (size,)
     assert dut._params[P["kp"]] == gains.kp
     assert dut._params[P["eig_floor"]] == gains.eig_floor
     assert dut._params[P["base_locked"]] == 1.0
-    effort = dut._params[P["effort_limits"] : P["effort_limits"] + 6]
+    assert tuple(dut._params[[P["num_joints"], P["num_torque"], P["num_law"]]]) == (9, 6, 6)
+    effort = dut._params[at["effort_limits"] : at["effort_limits"] + 6]
     np.testing.assert_array_equal(effort, model.effort_limits)
-    assert osf_kernel.NUM_DIAGNOSTICS == len(DIAGNOSTICS)
+    law = dut._params[at["law_index"] : at["law_index"] + 6]
+    np.testing.assert_array_equal(law, np.arange(3, 9))
+    assert osf_kernel.num_diagnostics(6) == len(DIAGNOSTICS)
 
 
 def test_a_stale_cached_layout_recompiles_the_kernel(monkeypatch):

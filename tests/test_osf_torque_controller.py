@@ -911,5 +911,5 @@ def test_torque_controlled_base_gets_the_full_law_and_a_null_space_velocity_loop
     N_T = np.eye(N) - J.T @ (Minv @ J.T @ Lambda).T
     np.testing.assert_allclose(gamma - gamma_velocity, N_T @ Gamma0, atol=1e-6)
     assert np.abs(gamma[:3]).max() > 1.0
-    with pytest.raises(ValueError, match="base_torque needs the 9-joint law"):
+    with pytest.raises(ValueError, match="base_torque needs the whole-robot law"):
         OsfTorqueController(model, gains, base_torque=True, base_locked=True)
