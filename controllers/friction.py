@@ -90,6 +90,9 @@ PUMA560_FRICTION = FrictionTable(
 )
 """The PUMA 560's table (Corke's toolbox, link side)."""
 
+FRICTION_TABLES = {"puma560": PUMA560_FRICTION}
+"""The friction tables a robot description may name (RobotDescription.friction)."""
+
 
 @dataclass(kw_only=True)
 class FrictionModelConfig(Config, prefix="friction_model"):

@@ -1079,13 +1079,16 @@ def tick(
             limit_push[i] = -limit_k * depth
             value += limit_push[i]
         if is_base[i]:
-            value = 0.0
+            # A velocity joint keeps only its gravity (zero on a planar base), so that with
+            # no error Gamma = J^T p + N^T g = g; the rest of its null-space torque would
+            # never be applied.
+            value = grav[i]
             if base_torque:
                 e_b = v[i]
                 if has_posture:
                     k_i = posture[2 * n + i]
                     e_b += k_i * (q[i] - posture[i]) - (posture[n + i] if k_i > 0.0 else 0.0)
-                value = -p[_BASE_NULL_RATE] * M[i, i] * e_b
+                value += -p[_BASE_NULL_RATE] * M[i, i] * e_b
         Gamma0[i] = value
     Gamma = np.zeros(n)
     for r in range(nj):

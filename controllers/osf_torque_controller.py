@@ -100,9 +100,9 @@ class OsfGains(Config, prefix="gains"):
     edge_start: float = rng(0.7, low=0, low_open=True, high=1, high_open=True)
     edge_end: float = rng(0.9, low=0, low_open=True, high=1)
     # Null space: stiffness per unit posture weight, N m/rad, in [0, 1e5], and joint
-    # damping on the arm joints, N m s/rad, in [0, 1e4]. The base joints get no null
-    # torque unless the base takes torque (base_null_rate below): otherwise it is never
-    # applied.
+    # damping on the arm joints, N m s/rad, in [0, 1e4]. The base (velocity) joints get no
+    # null torque but their gravity unless the base takes torque (base_null_rate below):
+    # otherwise it is never applied.
     null_stiffness: float = rng(20.0, low=0, high=1e5, unit="N m/rad")
     null_damping: float = rng(1.0, low=0, high=1e4, unit="N m s/rad")
     # Joint-limit potential in the null space: an arm joint within joint_limit_margin_rad,
@@ -933,9 +933,12 @@ class OsfTorqueController(LeafSystem):
                 k_b = post[ps.k][base]
                 e_b -= (k_b > 0.0) * post[ps.v_d][base]
                 e_b += k_b * (q[base] - post[ps.q_d][base])
-            Gamma0[base] = -g.base_null_rate * np.diag(M)[base] * e_b
+            Gamma0[base] = grav[base] - g.base_null_rate * np.diag(M)[base] * e_b
         else:
-            Gamma0[base] = 0.0
+            # A velocity joint keeps only its gravity (zero on a planar base), so that with
+            # no error Gamma = J^T p + N^T g = g; the rest of its null-space torque would
+            # never be applied.
+            Gamma0[base] = grav[base]
         Gamma = np.zeros(n)
         Gamma[j] = osf.torque_command(J_j, F, terms.N, Gamma0[j])
         # What of the joint-limit potential reaches the arm's joints through N^T.

@@ -28,6 +28,7 @@ from pydrake.systems.primitives import Adder, MatrixGain
 from mobile_osf import models
 from mobile_osf.controllers.base_velocity_servo import BASE_DOF
 from mobile_osf.controllers.controller_plant import ControllerPlant
+from mobile_osf.controllers.friction import FRICTION_TABLES
 from mobile_osf.diagrams.base_drive import (
     add_base_disturbance,
     apply_drive_limits,
@@ -227,6 +228,26 @@ def diagonal_base_inertia(M_BBo_B: SpatialInertia) -> SpatialInertia:
     return SpatialInertia.MakeFromCentralInertia(mass, p_new, RotationalInertia(Ixx, Iyy, Izz_axis))
 
 
+def controller_plant_of(
+    plant: MultibodyPlant, context: Context, robot: models.RobotDescription
+) -> ControllerPlant:
+    """The ControllerPlant of ``robot`` on a finalized continuous ``plant`` that holds it
+    (:func:`models.add_robot`): its tool_tip frame, joint split and friction table."""
+    if robot.friction and robot.friction not in FRICTION_TABLES:
+        raise ValueError(
+            f"robot {robot.name!r}: friction {robot.friction!r} is not one of "
+            f"{', '.join(FRICTION_TABLES)} (or empty for none)"
+        )
+    return ControllerPlant(
+        plant=plant,
+        context=context,
+        tool_tip=plant.GetFrameByName("tool_tip"),
+        velocity_joints=robot.velocity_joints,
+        torque_joints=robot.torque_joints,
+        friction=FRICTION_TABLES[robot.friction] if robot.friction else None,
+    )
+
+
 def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> ControllerPlant:
     """The robot model the controllers compute with (no scene, no contact, no SceneGraph).
 
@@ -261,13 +282,7 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
             context, SpatialInertia(mass, M_TTo_T.get_com(), M_TTo_T.get_unit_inertia())
         )
     plant.SetPositions(context, np.asarray(scenario.q0))
-    return ControllerPlant(
-        plant=plant,
-        context=context,
-        tool_tip=plant.GetFrameByName("tool_tip", robot.tool),
-        velocity_joints=models.BASE_JOINTS,
-        torque_joints=models.ARM_JOINTS,
-    )
+    return controller_plant_of(plant, context, models.PUMA_XR4000)
 
 
 def tool_pose(plant: MultibodyPlant, context: Context) -> RigidTransform:

@@ -7,7 +7,7 @@ on a Parser before loading any of them.
 from dataclasses import dataclass
 from pathlib import Path
 
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, WeldJoint
@@ -51,23 +51,180 @@ class MobilePuma:
 
 
 def add_mobile_puma(plant: MultibodyPlant, parser: Parser) -> MobilePuma:
-    """Adds the Nomad base, the PUMA 560 on its deck and the polishing tool.
+    """Adds the Nomad base, the PUMA 560 on its deck and the polishing tool
+    (:data:`PUMA_XR4000` through :func:`add_robot`).
 
     The PUMA's DH frame 0 (``base_link``) is welded at the deck centre; the tool is welded
     to ``link6`` by the weld joint ``ft_sensor`` whose reaction force is the F/T reading.
-    The base model is added first so the plant's positions are [x, y, theta, q1..q6].
+    The plant's positions are [x, y, theta, q1..q6].
     """
+    robot = add_robot(plant, parser, PUMA_XR4000)
+    return MobilePuma(base=robot.base, arm=robot.arm, tool=robot.tool)
+
+
+# --- Robots: any arm on any velocity-controlled base ----------------------------------------
+
+
+@dataclass(frozen=True)
+class Part:
+    """One model file of a robot and where it is welded.
+
+    - ``name``: the part's name in the description ("base", "arm", ...), unique.
+    - ``file``: a file of this package ("puma560.sdf"), a ``package://`` URL, or a path to an
+      SDFormat or URDF file.
+    - ``weld_to``: "<part>:<frame>", a frame of a part listed before this one, or "world";
+      empty for a part whose own joints start at the world (a planar base's x joint).
+    - ``weld_frame``: this part's frame welded there (with ``weld_to``).
+    - ``weld_xyz_rpy``: the weld's pose, the child frame in the parent frame: x y z (m),
+      roll pitch yaw (rad).
+    """
+
+    name: str
+    file: str
+    weld_to: str = ""
+    weld_frame: str = ""
+    weld_xyz_rpy: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """What the package needs to know about a mobile manipulator.
+
+    - ``parts``: its model files, welded in order (:class:`Part`).
+    - ``flange``: "<part>:<frame>" the tool is welded to, through the weld joint
+      ``ft_sensor`` whose reaction force is the F/T reading.
+    - ``velocity_joints``: the joints that take only a velocity command (the base's), in the
+      order of the base velocity command; ``torque_joints``: the torque-controlled ones (the
+      arm's), in the order of the arm torque command. Together they name every moving joint
+      once (1-DOF joints only); they may sit anywhere in q.
+    - ``base_body``: "<part>:<body>", the body whose inertia ``controller_model`` may
+      simplify (the paper's diagonal base model) or scale.
+    - ``facing_joint``: the arm joint the facing posture potential turns (the arm's first).
+    - ``friction``: the torque joints' friction table, a key of
+      :data:`mobile_osf.controllers.friction.FRICTION_TABLES`, or "" for none.
+    - ``tool``: the tool's model file; its frame ``tool_tip`` is the operational point and
+      its body ``tool`` is welded at ``flange``.
+    """
+
+    name: str
+    parts: tuple[Part, ...]
+    flange: str
+    velocity_joints: tuple[str, ...]
+    torque_joints: tuple[str, ...]
+    base_body: str
+    facing_joint: str
+    friction: str = ""
+    tool: str = "polishing_tool.sdf"
+
+
+@dataclass(frozen=True)
+class RobotInstances:
+    """Model instances of a robot added to a plant, by part name, and the tool's."""
+
+    parts: dict[str, ModelInstanceIndex]
+    tool: ModelInstanceIndex
+
+    @property
+    def base(self) -> ModelInstanceIndex:
+        return self.parts["base"]
+
+    @property
+    def arm(self) -> ModelInstanceIndex:
+        return self.parts["arm"]
+
+
+def _model_url(file: str) -> dict[str, str]:
+    """Parser.AddModels' keyword for a part's file."""
+    if file.startswith("package://"):
+        return {"url": file}
+    path = Path(file)
+    if not path.is_absolute() and (MODELS_DIR / path).is_file():
+        return {"url": package_url(file)}
+    return {"file_name": str(path)}
+
+
+def _split_ref(ref: str, what: str) -> tuple[str, str]:
+    part, sep, name = ref.partition(":")
+    if not sep or not part or not name:
+        raise ValueError(f"{what}: {ref!r} must be '<part>:<name>'")
+    return part, name
+
+
+def add_robot(plant: MultibodyPlant, parser: Parser, robot: RobotDescription) -> RobotInstances:
+    """Adds ``robot``'s parts and its tool to ``plant`` (before Finalize), welded as its
+    description says, the tool through the weld joint ``ft_sensor``."""
     configure_parser(parser)
-    (base,) = parser.AddModels(url=package_url("nomad_xr4000.sdf"))
-    (arm,) = parser.AddModels(url=package_url("puma560.sdf"))
-    (tool,) = parser.AddModels(url=package_url("polishing_tool.sdf"))
-    plant.WeldFrames(plant.GetFrameByName("deck", base), plant.GetFrameByName("base_link", arm))
+    parts: dict[str, ModelInstanceIndex] = {}
+
+    def frame(ref: str, what: str):
+        if ref == "world":
+            return plant.world_frame()
+        part, name = _split_ref(ref, what)
+        if part not in parts:
+            raise ValueError(f"{what}: no part {part!r} before it (parts: {', '.join(parts)})")
+        if not plant.HasFrameNamed(name, parts[part]):
+            raise ValueError(f"{what}: part {part!r} has no frame {name!r}")
+        return plant.GetFrameByName(name, parts[part])
+
+    for part in robot.parts:
+        if part.name in parts:
+            raise ValueError(f"parts: the name {part.name!r} is used twice")
+        instances = parser.AddModels(**_model_url(part.file))
+        if len(instances) != 1:
+            raise ValueError(f"parts.{part.name}: {part.file} holds {len(instances)} models, not 1")
+        parts[part.name] = instances[0]
+        if part.weld_to:
+            if not plant.HasFrameNamed(part.weld_frame, instances[0]):
+                raise ValueError(
+                    f"parts.{part.name}.weld_frame: {part.file} has no frame {part.weld_frame!r}"
+                )
+            x, y, z, roll, pitch, yaw = (float(v) for v in part.weld_xyz_rpy)
+            plant.WeldFrames(
+                frame(part.weld_to, f"parts.{part.name}.weld_to"),
+                plant.GetFrameByName(part.weld_frame, instances[0]),
+                RigidTransform(RollPitchYaw(roll, pitch, yaw), [x, y, z]),
+            )
+    (tool,) = parser.AddModels(**_model_url(robot.tool))
     plant.AddJoint(
         WeldJoint(
             name="ft_sensor",
-            frame_on_parent_F=plant.GetFrameByName("link6", arm),
+            frame_on_parent_F=frame(robot.flange, "flange"),
             frame_on_child_M=plant.GetBodyByName("tool", tool).body_frame(),
             X_FM=RigidTransform(),
         )
     )
-    return MobilePuma(base=base, arm=arm, tool=tool)
+    return RobotInstances(parts=parts, tool=tool)
+
+
+PUMA_XR4000 = RobotDescription(
+    name="puma_xr4000",
+    parts=(
+        Part(name="base", file="nomad_xr4000.sdf"),
+        Part(name="arm", file="puma560.sdf", weld_to="base:deck", weld_frame="base_link"),
+    ),
+    flange="arm:link6",
+    velocity_joints=("x", "y", "theta"),
+    torque_joints=tuple(f"joint{i}" for i in range(1, 7)),
+    base_body="base:chassis",
+    facing_joint="joint1",
+    friction="puma560",
+)
+"""The paper's robot: a PUMA 560 on a Nomad XR4000, q = [x, y, theta, q1..q6]."""
+
+PANDA_RIDGEBACK = RobotDescription(
+    name="panda_ridgeback",
+    parts=(
+        Part(name="base", file="ridgeback.sdf"),
+        Part(name="arm", file="panda.sdf", weld_to="base:deck", weld_frame="panda_link0"),
+    ),
+    flange="arm:flange",
+    velocity_joints=("x", "y", "theta"),
+    torque_joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
+    base_body="base:chassis",
+    facing_joint="panda_joint1",
+)
+"""A Franka Panda-class 7-DOF arm on a Ridgeback-class holonomic base (models/panda.sdf,
+models/ridgeback.sdf): q = [x, y, theta, q1..q7]. No joint friction table."""
+
+ROBOTS = {robot.name: robot for robot in (PUMA_XR4000, PANDA_RIDGEBACK)}
+"""The robots of this package, by name."""
