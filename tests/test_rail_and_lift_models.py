@@ -15,7 +15,7 @@ from pydrake.geometry import Box, Ellipsoid
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import PrismaticJoint, WeldJoint
+from pydrake.multibody.tree import BodyIndex, PrismaticJoint, WeldJoint
 from pydrake.systems.framework import DiagramBuilder
 
 from mobile_osf import models
@@ -69,24 +69,19 @@ def add_model(parser: Parser, filename: str):
     return instance
 
 
-RAIL_IN_CELL_SDF = f"""<?xml version="1.0"?>
-<sdf version="1.9">
-  <model name="rail_cell">
-    <include>
-      <uri>package://mobile_osf/linear_rail.sdf</uri>
-      <pose>0 {RAIL_Y_IN_CANOPY_CELL} 0 0 0 0</pose>
-    </include>
-  </model>
-</sdf>
-"""
-
-
-def add_rail_in_cell(parser: Parser):
-    """linear_rail.sdf placed at y = RAIL_Y_IN_CANOPY_CELL through an SDFormat include."""
-    instances = parser.AddModelsFromString(RAIL_IN_CELL_SDF, "sdf")
+def add_welded_rail(parser: Parser, X_WR: RigidTransform | None = None):
+    """linear_rail.sdf with its frame `rail` welded to the world at X_WR (default: the
+    origin) in code, the file itself not welding it, as models.add_robot's
+    Part(weld_to="world", weld_frame="rail")."""
     plant = parser.plant()
-    (rail,) = [i for i in instances if plant.GetModelInstanceName(i).endswith("linear_rail")]
+    rail = add_model(parser, "linear_rail.sdf")
+    X_WR = RigidTransform() if X_WR is None else X_WR
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rail", rail), X_WR)
     return rail
+
+
+# Where the rail is welded in the canopy cell: y = RAIL_Y_IN_CANOPY_CELL, unrotated.
+X_W_RAIL_IN_CANOPY_CELL = RigidTransform([0.0, RAIL_Y_IN_CANOPY_CELL, 0.0])
 
 
 # --- Fixtures. -------------------------------------------------------------------------------
@@ -94,18 +89,20 @@ def add_rail_in_cell(parser: Parser):
 
 @pytest.fixture(scope="module")
 def rail_alone() -> MultibodyPlant:
+    """linear_rail.sdf alone, `rail` welded to the world at the origin."""
     plant = MultibodyPlant(time_step=0.0)
-    add_model(strict_parser(plant), "linear_rail.sdf")
+    add_welded_rail(strict_parser(plant))
     plant.Finalize()
     return plant
 
 
 @pytest.fixture(scope="module")
 def rail_puma() -> MultibodyPlant:
-    """linear_rail.sdf, then puma560.sdf with base_link welded at the deck."""
+    """linear_rail.sdf (`rail` welded to the world at the origin), then puma560.sdf with
+    base_link welded at the deck."""
     plant = MultibodyPlant(time_step=0.0)
     parser = strict_parser(plant)
-    rail = add_model(parser, "linear_rail.sdf")
+    rail = add_welded_rail(parser)
     arm = add_model(parser, "puma560.sdf")
     plant.WeldFrames(plant.GetFrameByName("deck", rail), plant.GetFrameByName("base_link", arm))
     plant.Finalize()
@@ -138,15 +135,15 @@ def test_model_parses_without_warnings(filename):
 
 
 def test_rail_has_one_actuated_prismatic_joint_x_along_world_x(rail_alone):
-    """One position: the prismatic joint `x` from the world to the carriage along world x,
-    with exactly one actuator (on x); the rail itself is welded to the world."""
+    """One position: the prismatic joint `x` from the rail to the carriage along world x (the
+    rail welded unrotated), with exactly one actuator (on x); every other joint is a weld."""
     assert rail_alone.num_positions() == 1
     assert rail_alone.num_velocities() == 1
     joints = [rail_alone.get_joint(i) for i in rail_alone.GetJointIndices()]
     prismatic = [j for j in joints if isinstance(j, PrismaticJoint)]
     assert [j.name() for j in prismatic] == ["x"]
     (x,) = prismatic
-    assert x.parent_body().name() == "world"
+    assert x.parent_body().name() == "rail"
     assert x.child_body().name() == "carriage"
     assert x.position_start() == 0
     context = rail_alone.CreateDefaultContext()
@@ -163,10 +160,17 @@ def test_rail_has_one_actuated_prismatic_joint_x_along_world_x(rail_alone):
     assert actuator.effort_limit() == RAIL_EFFORT
 
 
-def test_rail_body_is_welded_to_the_world(rail_alone):
-    """The rail link does not move: a weld joint from the world (no floating body)."""
+def test_rail_body_is_welded_to_the_world_in_code(rail_alone):
+    """The file has no joint to the world (the loader welds `rail`); after the code weld the
+    plant has exactly one position (x), no floating body, and the rail body's only joint is a
+    weld from the world."""
+    plant = MultibodyPlant(time_step=0.0)
+    add_model(strict_parser(plant), "linear_rail.sdf")
+    assert [plant.get_joint(i).name() for i in plant.GetJointIndices()] == ["x"]
     rail = rail_alone.GetBodyByName("rail")
     assert rail_alone.num_positions() == 1  # no floating joint added for it
+    bodies = [rail_alone.get_body(BodyIndex(i)) for i in range(rail_alone.num_bodies())]
+    assert not any(body.is_floating_base_body() for body in bodies)
     welds = [
         rail_alone.get_joint(i)
         for i in rail_alone.GetJointIndices()
@@ -174,7 +178,8 @@ def test_rail_body_is_welded_to_the_world(rail_alone):
     ]
     assert len(welds) == 1
     assert isinstance(welds[0], WeldJoint)
-    assert welds[0].parent_body().name() == "world"
+    assert welds[0].parent_body().index() == rail_alone.world_body().index()
+    assert welds[0].child_body().name() == "rail"
 
 
 def test_rail_travel_speed_and_masses_are_the_files_choices(rail_alone):
@@ -246,12 +251,12 @@ def test_moving_x_by_d_translates_link6_by_d_along_world_x(rail_puma):
 
 
 def test_rail_in_the_cell_stands_the_puma_as_on_the_xr4000_default_pose():
-    """With the rail at y = -0.72 (an SDFormat include pose), the PUMA at (x, q_arm) has link6
+    """With the rail welded at y = -0.72 (in code), the PUMA at (x, q_arm) has link6
     exactly where the XR4000's PUMA has it at (x, -0.72, pi/2, q_arm): same reach over the
     canopy."""
     rail_plant = MultibodyPlant(time_step=0.0)
     parser = strict_parser(rail_plant)
-    rail = add_rail_in_cell(parser)
+    rail = add_welded_rail(parser, X_W_RAIL_IN_CANOPY_CELL)
     arm = add_model(parser, "puma560.sdf")
     rail_plant.WeldFrames(
         rail_plant.GetFrameByName("deck", rail), rail_plant.GetFrameByName("base_link", arm)
@@ -293,7 +298,7 @@ def world_aabb(inspector, X_WB: RigidTransform, geometry):
 
 
 def test_rail_beside_the_canopy_clears_it_over_the_whole_travel():
-    """In the canopy scene with the rail at y = -0.72: no box drawn on the rail or carriage
+    """In the canopy scene with the rail welded at y = -0.72: no box drawn on the rail or carriage
     overlaps any canopy geometry (dome, frame rail, stand; visual or collision) at any x in the
     travel, with 0.10 m to spare, and the rail adds no collision geometry."""
     builder = DiagramBuilder()
@@ -303,7 +308,7 @@ def test_rail_beside_the_canopy_clears_it_over_the_whole_travel():
         LoadModelDirectives(parser.package_map().ResolveUrl(models.SCENES["canopy"])),
         parser,
     )
-    rail = add_rail_in_cell(parser)
+    rail = add_welded_rail(parser, X_W_RAIL_IN_CANOPY_CELL)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     context = plant.CreateDefaultContext()
