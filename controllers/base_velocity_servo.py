@@ -17,6 +17,30 @@ FloatArray = NDArray[np.float64]
 BASE_DOF = 3
 """Base joints [x m, y m, theta rad]: world X, world Y and yaw about world Z."""
 
+PLANAR_JOINTS = ("x", "y", "theta")
+"""The joints a base may have, by name: world X and Y translation, yaw about world Z. A
+base has some of them, in this order (the XR4000 and the Ridgeback all three, a linear
+rail only x)."""
+
+
+def base_axes(joints: tuple[str, ...]) -> tuple[tuple[int, ...], int | None]:
+    """(indices of the translational joints, index of the yaw joint or None) of a base's
+    ``joints``: a non-empty subsequence of PLANAR_JOINTS."""
+    joints = tuple(joints)
+    if (
+        not joints
+        or any(j not in PLANAR_JOINTS for j in joints)
+        or list(joints) != sorted(joints, key=PLANAR_JOINTS.index)
+    ):
+        raise ValueError(
+            f"a base's joints must be some of {', '.join(PLANAR_JOINTS)}, in that order; got "
+            f"{', '.join(joints) or 'none'}"
+        )
+    translation = tuple(i for i, j in enumerate(joints) if j != "theta")
+    yaw = joints.index("theta") if "theta" in joints else None
+    return translation, yaw
+
+
 _CAP_RTOL = 1e-12
 """A value within this relative margin of a cap is at the cap, not over it (rounding)."""
 
@@ -57,9 +81,14 @@ def cap_abs(value: float, limit: float) -> tuple[float, bool]:
 
 
 def servo_step(
-    q_ref: FloatArray, v_ref: FloatArray, command: FloatArray, config: BaseServoConfig
+    q_ref: FloatArray,
+    v_ref: FloatArray,
+    command: FloatArray,
+    config: BaseServoConfig,
+    axes: tuple[tuple[int, ...], int | None] = ((0, 1), 2),
 ) -> tuple[FloatArray, FloatArray, bool]:
-    """One servo tick: returns (q_ref_next, v_ref_next, saturated).
+    """One servo tick: returns (q_ref_next, v_ref_next, saturated). ``axes``: the base's
+    translational joints and its yaw joint (:func:`base_axes`; default x, y, theta).
 
     A command with any non-finite entry is replaced by zero (the base brakes at the
     acceleration caps) and counts as saturated. The command is capped in speed (translation
@@ -69,15 +98,24 @@ def servo_step(
     it is the exact integral of the emitted velocity reference.
     """
     h = config.period_s
+    translation, yaw = axes
     command = np.asarray(command, dtype=np.float64)
     finite = bool(np.all(np.isfinite(command)))
     if not finite:
-        command = np.zeros(BASE_DOF)
-    target_xy, speed_capped = cap_norm(command[:2], config.max_speed_mps)
-    target_yaw, yaw_rate_capped = cap_abs(float(command[2]), config.max_yaw_rate_radps)
-    step_xy, accel_capped = cap_norm(target_xy - v_ref[:2], config.max_accel_mps2 * h)
-    step_yaw, yaw_accel_capped = cap_abs(target_yaw - v_ref[2], config.max_yaw_accel_radps2 * h)
-    v_next = np.array([v_ref[0] + step_xy[0], v_ref[1] + step_xy[1], v_ref[2] + step_yaw])
+        command = np.zeros(len(v_ref))
+    trans = list(translation)
+    target_xy, speed_capped = cap_norm(command[trans], config.max_speed_mps)
+    step_xy, accel_capped = cap_norm(target_xy - v_ref[trans], config.max_accel_mps2 * h)
+    v_next = np.array(v_ref, dtype=np.float64)
+    for k, i in enumerate(trans):
+        v_next[i] = v_ref[i] + step_xy[k]
+    yaw_rate_capped = yaw_accel_capped = False
+    if yaw is not None:
+        target_yaw, yaw_rate_capped = cap_abs(float(command[yaw]), config.max_yaw_rate_radps)
+        step_yaw, yaw_accel_capped = cap_abs(
+            target_yaw - v_ref[yaw], config.max_yaw_accel_radps2 * h
+        )
+        v_next[yaw] = v_ref[yaw] + step_yaw
     q_next = q_ref + h * v_ref
     saturated = not finite or speed_capped or yaw_rate_capped or accel_capped or yaw_accel_capped
     return q_next, v_next, saturated
@@ -114,13 +152,20 @@ class BaseVelocityServo(LeafSystem):
     """
 
     def __init__(
-        self, config: BaseServoConfig, *, stall_windows_s: tuple[tuple[float, float], ...] = ()
+        self,
+        config: BaseServoConfig,
+        *,
+        stall_windows_s: tuple[tuple[float, float], ...] = (),
+        joints: tuple[str, ...] = PLANAR_JOINTS,
     ) -> None:
         super().__init__()
         self._config = config.validate()
         self._stalls = time_windows.windows(stall_windows_s, "stall_windows_s")
-        self._command_port = self.DeclareVectorInputPort(name="velocity_command", size=BASE_DOF)
-        self._desired_state = self.DeclareDiscreteState(2 * BASE_DOF)
+        # A base with fewer joints (a rail: x alone): the sizes below are its own.
+        self._axes = base_axes(joints)
+        self._dof = nb = len(joints)
+        self._command_port = self.DeclareVectorInputPort(name="velocity_command", size=nb)
+        self._desired_state = self.DeclareDiscreteState(2 * nb)
         self._saturated_state = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=config.period_s, offset_sec=0.0, update=self._update
@@ -133,12 +178,14 @@ class BaseVelocityServo(LeafSystem):
         )
 
     def set_initial_base_position(self, context: Context, q: ArrayLike) -> None:
-        """Sets q_ref (3: x m, y m, theta rad) in this servo's ``context``, keeping v_ref."""
+        """Sets q_ref (3: x m, y m, theta rad; the base's joints) in this servo's
+        ``context``, keeping v_ref."""
         q = np.asarray(q, dtype=np.float64)
-        if q.shape != (BASE_DOF,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q must be {BASE_DOF} finite numbers, got {q!r}")
+        nb = self._dof
+        if q.shape != (nb,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be {nb} finite numbers, got {q!r}")
         state = context.get_mutable_discrete_state(self._desired_state)
-        state.SetFromVector(np.concatenate((q, state.get_value()[BASE_DOF:])))
+        state.SetFromVector(np.concatenate((q, state.get_value()[nb:])))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._desired_state).get_value()
@@ -146,8 +193,9 @@ class BaseVelocityServo(LeafSystem):
         stalled = bool(self._stalls) and time_windows.active(context.get_time(), self._stalls) >= 0
         if stalled:  # speed caps of 0: the target is standstill
             capped = bool(np.any(command != 0.0))
-            command = np.zeros(BASE_DOF)
-        q_next, v_next, saturated = servo_step(x[:BASE_DOF], x[BASE_DOF:], command, self._config)
+            command = np.zeros(self._dof)
+        nb = self._dof
+        q_next, v_next, saturated = servo_step(x[:nb], x[nb:], command, self._config, self._axes)
         saturated = saturated or (stalled and capped)
         discrete_state.set_value(self._desired_state, np.concatenate((q_next, v_next)))
         discrete_state.set_value(self._saturated_state, [1.0 if saturated else 0.0])

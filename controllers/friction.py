@@ -164,8 +164,9 @@ def friction_torque(
     return -tau
 
 
-def mismatch_factors(seed: int, spread: float) -> FloatArray:
-    """Per-joint factors (6) between the real arm's friction and the table: exp(U(-s, s)).
+def mismatch_factors(seed: int, spread: float, num_joints: int = NUM_ARM) -> FloatArray:
+    """Per-joint factors (``num_joints``, the PUMA's 6 by default) between the real arm's
+    friction and the table: exp(U(-s, s)).
 
     Log-uniform because it is positive for any spread, symmetric in ratio (x1.2 as likely
     as /1.2) and bounded, so ``spread`` states the worst case: every factor lies in
@@ -179,4 +180,4 @@ def mismatch_factors(seed: int, spread: float) -> FloatArray:
     if message is not None:
         raise ValueError(message)
     generator = np.random.default_rng(int(seed))
-    return np.exp(spread * generator.uniform(-1.0, 1.0, NUM_ARM))
+    return np.exp(spread * generator.uniform(-1.0, 1.0, int(num_joints)))

@@ -21,14 +21,57 @@ from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.layouts import (
     NUM_JOINTS,
-    PostureReference,
     TaskReference,
     TaskReferenceValue,
+    posture_layout,
 )
 from mobile_osf.controllers.path_trajectory import PathSample, PathTrajectory
 
 # Index of the first arm joint (PUMA joint 1, the paper's "joint 4") in q.
 _FIRST_ARM_JOINT = 3
+
+
+@dataclass(frozen=True)
+class PostureJoints:
+    """Where the posture's joints sit in q: the base's x, y and theta (None for one the
+    base lacks: a rail has x alone), first in q, the arm after it (q[first_arm:num_joints])
+    and, among the arm's, the joint the facing potential turns (the arm's first). The
+    default is the PUMA on the XR4000's: x, y, theta at 0, 1, 2, the arm from 3."""
+
+    num_joints: int = NUM_JOINTS
+    facing: int = _FIRST_ARM_JOINT
+    x: int | None = 0
+    y: int | None = 1
+    theta: int | None = 2
+    first_arm: int = _FIRST_ARM_JOINT
+
+    def __post_init__(self) -> None:
+        if not self.first_arm <= self.facing < self.num_joints:
+            raise ValueError(
+                f"the facing joint must be an arm joint, q[{self.first_arm}:"
+                f"{self.num_joints}], got q[{self.facing}]"
+            )
+
+    @staticmethod
+    def of(base_joints: tuple[str, ...], arm_joints: tuple[str, ...], facing: str):
+        """The roles of a robot whose q is [base_joints (some of x, y, theta), arm_joints]."""
+        base = tuple(base_joints)
+        arm = tuple(arm_joints)
+        return PostureJoints(
+            num_joints=len(base) + len(arm),
+            facing=len(base) + arm.index(facing),
+            x=base.index("x") if "x" in base else None,
+            y=base.index("y") if "y" in base else None,
+            theta=base.index("theta") if "theta" in base else None,
+            first_arm=len(base),
+        )
+
+    @property
+    def planar(self) -> bool:
+        """True for a base with all of x, y, theta."""
+        return None not in (self.x, self.y, self.theta)
+
+
 _WRENCH_AXES = 6
 
 
@@ -437,7 +480,9 @@ _WEIGHT = {"low": 0.0, "high": 1e3, "unit": "1/s"}
 class PostureConfig(Config, prefix="posture"):
     """The null-space posture ``V = 1/2 sum k_i (q_i - q_d_i)^2`` and its trajectory.
 
-    Weights ``k`` by mode (joint order ``[x, y, theta, q1..q6]``):
+    Weights ``k`` by mode, in the PUMA on the XR4000's joint order ``[x, y, theta,
+    q1..q6]`` (another robot's by :class:`PostureJoints`: its base's x, y, theta where it
+    has them, its facing joint by name; ``q[3]`` below is the facing joint):
 
     - ``none``: all zero (no posture).
     - ``hold``: ``[k_base, k_base, k_theta, k_arm x 6]`` about the fixed ``q_d``.
@@ -465,11 +510,10 @@ class PostureConfig(Config, prefix="posture"):
     # One of "none", "hold", "ellipse", "facing", "ellipse_facing", "path_facing" (this
     # needs path.enabled).
     mode: str = rng("none", choices=POSTURE_MODES)
-    # Posture target [x m, y m, theta rad, q1..q6 rad], 9 values in [-100, 100]; in ellipse
-    # mode q_d[0:2] is the ellipse's start point.
-    q_d: list[float] = rng(
-        [0.0] * NUM_JOINTS, size=NUM_JOINTS, low=-100.0, high=100.0, unit="m or rad"
-    )
+    # Posture target, one value per joint of the robot (the PUMA's [x m, y m, theta rad,
+    # q1..q6 rad]: 9), each in [-100, 100]; in ellipse mode q_d on the base's x, y is the
+    # ellipse's start point. Set from q0 unless posture_from_q0 is false.
+    q_d: list[float] = rng([0.0] * NUM_JOINTS, max_size=64, low=-100.0, high=100.0, unit="m or rad")
     # Weight on base x and y (hold, ellipse), 1/s, in [0, 1e3] (a weight past the 200 Hz
     # velocity loop's rate only makes it ring).
     k_base: float = rng(2.0, **_WEIGHT)
@@ -503,26 +547,31 @@ class PostureConfig(Config, prefix="posture"):
     ellipse_start_angle_rad: float = rng(math.pi / 2, **_PHASE_RAD)
 
 
-def posture_weights(config: PostureConfig) -> np.ndarray:
-    """The weights ``k`` (9, 1/s) of ``config.mode``; see :class:`PostureConfig`."""
-    k = np.zeros(NUM_JOINTS)
+def posture_weights(config: PostureConfig, joints: PostureJoints | None = None) -> np.ndarray:
+    """The weights ``k`` (one per joint, 1/s) of ``config.mode``; see :class:`PostureConfig`.
+    ``joints``: where the robot's base, arm and facing joint are (default the PUMA's)."""
+    joints = joints if joints is not None else PostureJoints()
+    k = np.zeros(joints.num_joints)
+    xy = [i for i in (joints.x, joints.y) if i is not None]
+    theta = [joints.theta] if joints.theta is not None else []
+    arm = slice(joints.first_arm, None)
     if config.mode in ("hold", "ellipse"):
-        k[0:2] = config.k_base
-        k[2] = config.k_theta
-        k[_FIRST_ARM_JOINT:] = config.k_arm
+        k[xy] = config.k_base
+        k[theta] = config.k_theta
+        k[arm] = config.k_arm
     elif config.mode == "facing":
-        k[0:2] = config.k_anchor
-        k[_FIRST_ARM_JOINT] = config.k_facing
-        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+        k[xy] = config.k_anchor
+        k[arm] = config.k_arm
+        k[joints.facing] = config.k_facing
     elif config.mode == "ellipse_facing":
-        k[0:2] = config.k_base
-        k[_FIRST_ARM_JOINT] = config.k_facing
-        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+        k[xy] = config.k_base
+        k[arm] = config.k_arm
+        k[joints.facing] = config.k_facing
     elif config.mode == "path_facing":
-        k[0:2] = config.k_base
-        k[2] = config.k_theta
-        k[_FIRST_ARM_JOINT] = config.k_facing
-        k[_FIRST_ARM_JOINT + 1 :] = config.k_arm
+        k[xy] = config.k_base
+        k[theta] = config.k_theta
+        k[arm] = config.k_arm
+        k[joints.facing] = config.k_facing
     return k
 
 
@@ -543,9 +592,13 @@ def ellipse_phase(config: PostureConfig, t: float) -> tuple[float, float, float]
     return omega * ramp * integral, omega * s, omega * ds / ramp
 
 
-def ellipse_base_xy(config: PostureConfig, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ellipse_base_xy(
+    config: PostureConfig, t: float, start_xy: tuple[float, float] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position (m), velocity (m/s) and acceleration (m/s^2) of the base's ellipse target
-    at time ``t``, s, in world X, Y. The ellipse passes through ``q_d[0:2]`` at phase 0."""
+    at time ``t``, s, in world X, Y. The ellipse passes through ``start_xy`` (default
+    ``q_d[0:2]``, the planar base's x, y) at phase 0."""
+    x0, y0 = (config.q_d[0], config.q_d[1]) if start_xy is None else start_xy
     a = 0.5 * config.ellipse_major_m
     b = 0.5 * config.ellipse_minor_m
     phi0 = config.ellipse_start_angle_rad
@@ -553,8 +606,8 @@ def ellipse_base_xy(config: PostureConfig, t: float) -> tuple[np.ndarray, np.nda
     angle = phi0 + phi
     cos_a, sin_a = math.cos(angle), math.sin(angle)
     # Centre placed so that the start angle lands on q_d[0:2].
-    x = config.q_d[0] + a * (cos_a - math.cos(phi0))
-    y = config.q_d[1] + b * (sin_a - math.sin(phi0))
+    x = x0 + a * (cos_a - math.cos(phi0))
+    y = y0 + b * (sin_a - math.sin(phi0))
     vx, vy = -a * sin_a * dphi, b * cos_a * dphi
     ax = -a * (cos_a * dphi * dphi + sin_a * ddphi)
     ay = b * (-sin_a * dphi * dphi + cos_a * ddphi)
@@ -579,23 +632,40 @@ class PostureReferenceSource(LeafSystem):
     by that mode, unused by the others).
     """
 
-    def __init__(self, config: PostureConfig, *, base_path: PathTrajectory | None = None) -> None:
+    def __init__(
+        self,
+        config: PostureConfig,
+        *,
+        base_path: PathTrajectory | None = None,
+        joints: PostureJoints | None = None,
+    ) -> None:
         super().__init__()
         self._config = config.validate()
+        joints = joints if joints is not None else PostureJoints()
+        n = joints.num_joints
+        if len(config.q_d) != n:
+            raise ValueError(
+                f"posture.q_d must be {n} numbers (the robot's joints), got {len(config.q_d)}"
+            )
+        if config.mode == "path_facing" and not joints.planar:
+            raise ValueError("posture.mode path_facing needs a base with x, y and theta")
+        self._joints = joints
+        layout = posture_layout(n)
+        self._size = layout.size()
         if config.mode == "path_facing" and base_path is None:
             raise ValueError("posture.mode path_facing needs a base path (path.enabled)")
         self._base_path = base_path if config.mode == "path_facing" else None
         self._q_d = np.array(config.q_d, dtype=float)
-        self._k = posture_weights(config)
-        self._slices = PostureReference.slices()
+        self._k = posture_weights(config, joints)
+        self._slices = layout.slices()
         # Only the ellipse and path modes move; the others are a constant, computed once
         # per context.
         self._moving = config.mode in ("ellipse", "ellipse_facing", "path_facing")
         self._still = None if self._moving else self.value(0.0)
         # The port's hot path, _vector: value(t) on Python floats (bit-identical).
-        self._q_d_tail = self._q_d[2:].tolist()
-        self._v_d_tail = [0.0] * (NUM_JOINTS - 2)
-        self._k_l = self._k.tolist()
+        # [q_d; v_d; k] as a list the moving modes overwrite entry by entry.
+        self._template = [*self._q_d.tolist(), *([0.0] * n), *self._k.tolist()]
+        self._n = n
         self._half_major = 0.5 * config.ellipse_major_m
         self._half_minor = 0.5 * config.ellipse_minor_m
         self._phi0 = config.ellipse_start_angle_rad
@@ -603,7 +673,7 @@ class PostureReferenceSource(LeafSystem):
         self._sin_phi0 = math.sin(self._phi0)
         self._posture_reference_port = self.DeclareVectorOutputPort(
             name="posture_reference",
-            size=PostureReference.size(),
+            size=self._size,
             calc=self._calc_posture_reference,
             prerequisites_of_calc={self.time_ticket() if self._moving else self.nothing_ticket()},
         )
@@ -615,22 +685,30 @@ class PostureReferenceSource(LeafSystem):
 
     def value(self, t: float) -> np.ndarray:
         """The PostureReference vector at time ``t``, s."""
-        out = np.zeros(PostureReference.size())
+        out = np.zeros(self._size)
         q_d = out[self._slices["q_d"]]
         v_d = out[self._slices["v_d"]]
         q_d[:] = self._q_d
+        j = self._joints
         if self._base_path is not None:
             sample = self._base_path.sample(t)
-            q_d[0:2] = sample.base
-            v_d[0:2] = sample.base_v
-            q_d[2] += sample.heading[0]
-            v_d[2] = sample.heading[1]
+            q_d[[j.x, j.y]] = sample.base
+            v_d[[j.x, j.y]] = sample.base_v
+            q_d[j.theta] += sample.heading[0]
+            v_d[j.theta] = sample.heading[1]
         elif self._config.mode in ("ellipse", "ellipse_facing"):
-            p, v, _ = ellipse_base_xy(self._config, t)
-            q_d[0:2] = p
-            v_d[0:2] = v
+            p, v, _ = ellipse_base_xy(self._config, t, self._start_xy())
+            for axis, index in enumerate((j.x, j.y)):
+                if index is not None:
+                    q_d[index] = p[axis]
+                    v_d[index] = v[axis]
         out[self._slices["k"]] = self._k
         return out
+
+    def _start_xy(self) -> tuple[float, float]:
+        """The ellipse's start: q_d on the base's x and y (0 for one it lacks)."""
+        j = self._joints
+        return tuple(float(self._q_d[i]) if i is not None else 0.0 for i in (j.x, j.y))
 
     @property
     def is_constant(self) -> bool:
@@ -644,35 +722,26 @@ class PostureReferenceSource(LeafSystem):
         computed."""
         if not self._moving:
             return self._still.copy()
+        j, n = self._joints, self._n
+        out = self._template.copy()
         if self._base_path is not None:
             sample = self._base_path.sample(t)
-            return np.array(
-                [
-                    *sample.base,
-                    self._q_d_tail[0] + sample.heading[0],
-                    *self._q_d_tail[1:],
-                    *sample.base_v,
-                    sample.heading[1],
-                    *self._v_d_tail[1:],
-                    *self._k_l,
-                ]
-            )
-        config = self._config
+            out[j.x], out[j.y] = sample.base
+            out[j.theta] += sample.heading[0]
+            out[n + j.x], out[n + j.y] = sample.base_v
+            out[n + j.theta] = sample.heading[1]
+            return np.array(out)
         a, b = self._half_major, self._half_minor
-        phi, dphi, _ = ellipse_phase(config, t)
+        phi, dphi, _ = ellipse_phase(self._config, t)
         angle = self._phi0 + phi
         cos_a, sin_a = math.cos(angle), math.sin(angle)
-        return np.array(
-            [
-                config.q_d[0] + a * (cos_a - self._cos_phi0),
-                config.q_d[1] + b * (sin_a - self._sin_phi0),
-                *self._q_d_tail,
-                -a * sin_a * dphi,
-                b * cos_a * dphi,
-                *self._v_d_tail,
-                *self._k_l,
-            ]
-        )
+        if j.x is not None:
+            out[j.x] += a * (cos_a - self._cos_phi0)
+            out[n + j.x] = -a * sin_a * dphi
+        if j.y is not None:
+            out[j.y] += b * (sin_a - self._sin_phi0)
+            out[n + j.y] = b * cos_a * dphi
+        return np.array(out)
 
     def _calc_posture_reference(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._vector(context.get_time()))

@@ -49,7 +49,6 @@ from mobile_osf.diagrams.station import (
     make_station,
     station_plant,
 )
-from mobile_osf.models import NUM_JOINTS
 
 
 @dataclass(kw_only=True)
@@ -358,7 +357,8 @@ def _plant_alone_start(experiment: Experiment, root_context: Context):
     base = full_station.GetInputPort("base_desired_state").Eval(
         full_station.GetMyContextFromRoot(root_context)
     )
-    arm_desired = np.concatenate([x[NUM_JOINTS - len(tau) : NUM_JOINTS], np.zeros(len(tau))])
+    n = alone.num_positions()  # the arm's joints are the last of q (the base first)
+    arm_desired = np.concatenate([x[n - len(tau) : n], np.zeros(len(tau))])
     station.GetInputPort("arm_torque").FixValue(context, tau.copy())
     station.GetInputPort("base_desired_state").FixValue(context, base.copy())
     station.GetInputPort("arm_desired_state").FixValue(context, arm_desired)

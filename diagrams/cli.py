@@ -61,6 +61,15 @@ DESCRIPTIONS = {
     "(Jbar dx and the facing potential on PUMA joint 1, the paper's eq. 9)",
     "polish_sweep": "ours, not the paper's: polishing along a scripted 1 m sweep of the "
     "canopy, the base driven along it through the null space and facing the tool",
+    "free_motion_panda": "ours, not the paper's: the second robot (a Panda-class 7-DOF arm "
+    "on a Ridgeback-class base), free_motion_low's task, the tool held still while the base "
+    "drives the ellipse",
+    "polish_moving_panda": "ours, not the paper's: the second robot, polish_moving's strokes "
+    "on the canopy's flank, the base free under the facing potential on Panda joint 1",
+    "polish_sweep_panda": "ours, not the paper's: the second robot, polish_sweep's 1 m sweep "
+    "along the canopy's flank, the base carrying the arm",
+    "polish_sweep_rail": "ours, not the paper's: the PUMA on a 1-DOF linear rail (a polishing "
+    "cell's 7th axis), polish_sweep's 1 m sweep along the canopy, the rail carrying the arm",
     "polish_canopy": "ours, not the paper's: polishing the whole canopy along a coverage path "
     "planned from its footprint, the base carrying the arm beside the strokes and around the "
     "canopy (long: make canopy)",

@@ -31,8 +31,8 @@ from mobile_osf.controllers.force_sensor import low_pass_coefficient
 
 FloatArray = NDArray[np.float64]
 
-NUM_ARM = 6
-"""Arm joints q1..q6."""
+MAX_JOINTS = 64
+"""At most this many encoders (one per torque-controlled joint)."""
 
 
 @dataclass(kw_only=True)
@@ -41,7 +41,8 @@ class EncoderConfig(Config, prefix="encoders"):
     field's range is declared beside it (:func:`mobile_osf.controllers.checks.rng`);
     ``validate(prefix)`` checks them and the cutoff against the sample rate."""
 
-    # Encoder counts per degree of joint angle, joints 1-6, 6 numbers in (0, 1e12]. From a
+    # Encoder counts per degree of joint angle, one per torque-controlled joint (the PUMA's
+    # joints 1-6: 6 numbers), each in (0, 1e12]. The PUMA's, from a
     # 1990 usenet post on the PUMA's Unimation controller (medium confidence; see
     # hardware-realism.md): about 0.7-1.6e-4 rad per count. Far finer counts (1e9) stand
     # for exact angles; the bound keeps the count of |q| <= 100 rad (5.7e15 at 1e12)
@@ -52,7 +53,7 @@ class EncoderConfig(Config, prefix="encoders"):
         low_open=True,
         high=1e12,
         unit="counts/deg",
-        size=NUM_ARM,
+        max_size=MAX_JOINTS,
     )
     # Cutoff of the first-order low-pass on the backward-difference velocity, Hz, in
     # (0, 1e5] and below the Nyquist frequency 0.5 / period_s. Modelling choice: the
@@ -99,7 +100,8 @@ def velocity_filter_matrices(config: EncoderConfig) -> tuple[FloatArray, FloatAr
     low-pass gain of :func:`low_pass_coefficient` (velocity_cutoff_hz, period_s)."""
     a = low_pass_coefficient(config.velocity_cutoff_hz, config.period_s)
     h = config.period_s
-    eye, zero = np.eye(NUM_ARM), np.zeros((NUM_ARM, NUM_ARM))
+    na = len(config.counts_per_degree)
+    eye, zero = np.eye(na), np.zeros((na, na))
     A = np.block([[zero, zero], [-(a / h) * eye, (1.0 - a) * eye]])
     B = np.vstack([eye, (a / h) * eye])
     return A, B
@@ -134,11 +136,13 @@ class ArmEncoders(Diagram):
         self._config = config
         counts = counts_per_radian(config)
         step = 1.0 / counts
-        u = MakeVectorVariable(2 * NUM_ARM, "arm_state")
-        rounded = [floor(u[j] * counts[j] + 0.5) * step[j] for j in range(NUM_ARM)]
+        na = len(counts)
+        self._num_joints = na
+        u = MakeVectorVariable(2 * na, "arm_state")
+        rounded = [floor(u[j] * counts[j] + 0.5) * step[j] for j in range(na)]
         A, B = velocity_filter_matrices(config)
-        C = np.eye(2 * NUM_ARM)
-        D = np.zeros((2 * NUM_ARM, NUM_ARM))
+        C = np.eye(2 * na)
+        D = np.zeros((2 * na, na))
 
         builder = DiagramBuilder()
         quantizer = builder.AddNamedSystem(
@@ -159,14 +163,16 @@ class ArmEncoders(Diagram):
         return self._config
 
     def set_initial_state(self, root_context: Context, q0: ArrayLike) -> None:
-        """Primes the filter at rest at ``q0`` (6, rad): it holds ``quantize(q0)`` and a zero
-        velocity, so a run starting at q0 estimates zero velocity from its first sample.
-        ``root_context`` is the root diagram's context (or this system's own, standalone)."""
+        """Primes the filter at rest at ``q0`` (one per encoder, rad): it holds
+        ``quantize(q0)`` and a zero velocity, so a run starting at q0 estimates zero
+        velocity from its first sample. ``root_context`` is the root diagram's context (or
+        this system's own, standalone)."""
         q0 = np.asarray(q0, dtype=np.float64)
-        if q0.shape != (NUM_ARM,) or not np.all(np.isfinite(q0)):
-            raise ValueError(f"q0 must be {NUM_ARM} finite numbers, got {q0!r}")
+        na = self._num_joints
+        if q0.shape != (na,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be {na} finite numbers, got {q0!r}")
         context = self._velocity_filter.GetMyMutableContextFromRoot(root_context)
-        context.SetDiscreteState(np.concatenate((quantize(q0, self._config), np.zeros(NUM_ARM))))
+        context.SetDiscreteState(np.concatenate((quantize(q0, self._config), np.zeros(na))))
 
 
 def add_arm_encoders(

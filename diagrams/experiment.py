@@ -27,7 +27,11 @@ from mobile_osf.controllers.layouts import TaskReference
 from mobile_osf.controllers.null_space_velocity_controller import NullSpaceVelocityController
 from mobile_osf.controllers.osf import orientation_error
 from mobile_osf.controllers.osf_torque_controller import OsfTorqueController
-from mobile_osf.controllers.references import PostureReferenceSource, TaskReferenceSource
+from mobile_osf.controllers.references import (
+    PostureJoints,
+    PostureReferenceSource,
+    TaskReferenceSource,
+)
 from mobile_osf.diagrams.base_drive import add_base_drive, seed_base_disturbance
 from mobile_osf.diagrams.contact_force import ContactForce
 from mobile_osf.diagrams.encoders import add_arm_encoders
@@ -39,11 +43,13 @@ from mobile_osf.diagrams.polishing_dose import add_polishing_dose
 from mobile_osf.diagrams.scenario import (
     Scenario,
     ScenarioError,
+    initial_velocities,
     scenario_path,
+    scenario_robot,
     validate_scenario,
 )
 from mobile_osf.diagrams.station import make_controller_plant, make_station, station_plant
-from mobile_osf.models import BASE_JOINTS, NUM_JOINTS
+from mobile_osf.models import NUM_JOINTS
 
 # What each log records (system, output port), at every torque tick. "measured_state" and
 # "base_desired_state" come from whichever system produces them in this diagram (see
@@ -64,12 +70,20 @@ LOGGED = {
     "fault_status": None,
 }
 
-# The controllers' state [q_base; q_arm; v_base; v_arm] from [q_base; v_base; q_arm; v_arm].
-_NB, _NA = 3, NUM_JOINTS - 3
-_MEASURED_ORDER = np.concatenate(
-    [np.arange(0, _NB), np.arange(2 * _NB, 2 * _NB + _NA), np.arange(_NB, 2 * _NB),
-     np.arange(2 * _NB + _NA, 2 * NUM_JOINTS)]
-)  # fmt: skip
+
+def _base_dof(scenario: Scenario) -> int:
+    """The number of the base's joints, first in q (station.check_station_robot)."""
+    return len(scenario_robot(scenario).velocity_joints)
+
+
+def _measured_order(n: int, nb: int) -> np.ndarray:
+    """The controllers' state [q_base; q_arm; v_base; v_arm] from [q_base; v_base; q_arm;
+    v_arm], for a robot of n joints, the first nb its base's."""
+    na = n - nb
+    return np.concatenate(
+        [np.arange(0, nb), np.arange(2 * nb, 2 * nb + na), np.arange(nb, 2 * nb),
+         np.arange(2 * nb + na, 2 * n)]
+    )  # fmt: skip
 
 
 @dataclass
@@ -94,7 +108,7 @@ class Experiment:
 
 def resolve_initial_configuration(scenario: Scenario, *, validated: bool = False) -> Scenario:
     """With ``solve_q0``, replaces the arm joints of ``q0`` by an IK solution that puts the
-    tool at the task's nominal pose (base fixed at ``q0[:3]``, ``q0`` as the seed). The
+    tool at the task's nominal pose (base fixed at its joints' ``q0``, ``q0`` as the seed). The
     scenario is validated unless ``validated`` says the caller just did."""
     if not scenario.solve_q0:
         return scenario
@@ -107,7 +121,7 @@ def resolve_initial_configuration(scenario: Scenario, *, validated: bool = False
         np.asarray(task.p0_W, float),
         R_WT[:, 2],
         q_seed,
-        base_fixed=q_seed[:3],
+        base_fixed=q_seed[: _base_dof(scenario)],
         R_WT=R_WT,
     )
     ctx = model.context.Clone()
@@ -116,8 +130,8 @@ def resolve_initial_configuration(scenario: Scenario, *, validated: bool = False
     if not ok or np.linalg.norm(X.translation() - task.p0_W) > 1e-3:
         raise ScenarioError(
             f"task.p0_W {[float(v) for v in task.p0_W]} is out of the arm's reach from base "
-            "q0[:3] = "
-            f"{[round(float(v), 4) for v in q_seed[:3]]}"
+            f"q0[:{_base_dof(scenario)}] = "
+            f"{[round(float(v), 4) for v in q_seed[: _base_dof(scenario)]]}"
         )
     scenario.q0 = [float(v) for v in q]
     return scenario
@@ -177,7 +191,8 @@ def _add_measured_state(
 ) -> OutputPort:
     """What the controllers read: the plant's state (ideal), or the base from odometry over
     the link and the arm from its encoders, in the plant's [q; v] layout."""
-    q0, v0 = np.asarray(scenario.q0), np.asarray(scenario.v0)
+    q0, v0 = np.asarray(scenario.q0), np.asarray(initial_velocities(scenario))
+    n, nb = len(q0), _base_dof(scenario)
     if not (scenario.odometry.enabled or scenario.link.enabled or scenario.encoders.enabled):
         return station.GetOutputPort("state")
     base = station.GetOutputPort("base_state")
@@ -195,7 +210,7 @@ def _add_measured_state(
         base = odometry.GetOutputPort("odometry")
         initializers.append(
             lambda root: odometry.set_initial_pose(
-                odometry.GetMyMutableContextFromRoot(root), q0[:3]
+                odometry.GetMyMutableContextFromRoot(root), q0[:nb]
             )
         )
     if scenario.link.enabled:
@@ -206,7 +221,7 @@ def _add_measured_state(
         uplink = builder.AddNamedSystem(
             "link_odometry",
             NetworkLink(
-                2 * _NB,
+                2 * nb,
                 link.odometry,
                 send_period_s=send_period,
                 receive_period_s=link.receive_period_s,
@@ -216,7 +231,7 @@ def _add_measured_state(
         )
         builder.Connect(base, uplink.GetInputPort("message"))
         base = uplink.GetOutputPort("delivered")
-        start = np.concatenate([q0[:3], v0[:3]])
+        start = np.concatenate([q0[:nb], v0[:nb]])
         initializers.append(
             lambda root: uplink.set_initial_message(uplink.GetMyMutableContextFromRoot(root), start)
         )
@@ -231,12 +246,12 @@ def _add_measured_state(
     if scenario.encoders.enabled:
         arm_in, arm, encoders = add_arm_encoders(builder, scenario.encoders)
         builder.Connect(station.GetOutputPort("arm_state"), arm_in)
-        initializers.append(lambda root: encoders.set_initial_state(root, q0[3:]))
-    mux = builder.AddNamedSystem("measured_mux", Multiplexer([2 * _NB, 2 * _NA]))
+        initializers.append(lambda root: encoders.set_initial_state(root, q0[nb:]))
+    mux = builder.AddNamedSystem("measured_mux", Multiplexer([2 * nb, 2 * (n - nb)]))
     builder.Connect(base, mux.GetInputPort("u0"))
     builder.Connect(arm, mux.GetInputPort("u1"))
     order = builder.AddNamedSystem(
-        "measured_state", MatrixGain(np.eye(2 * NUM_JOINTS)[_MEASURED_ORDER])
+        "measured_state", MatrixGain(np.eye(2 * n)[_measured_order(n, nb)])
     )
     builder.Connect(mux.get_output_port(), order.get_input_port())
     return order.get_output_port()
@@ -258,7 +273,7 @@ def _add_base_command(
         downlink = builder.AddNamedSystem(
             "link_command",
             NetworkLink(
-                _NB,
+                _base_dof(scenario),
                 link.command,
                 send_period_s=scenario.velocity.period_s,
                 receive_period_s=link.receive_period_s,
@@ -278,7 +293,7 @@ def _add_base_command(
         if sequence is not None:
             builder.Connect(sequence, drive.command_sequence)
         desired = drive.desired_state
-        q_start = np.asarray(scenario.q0[:3])
+        q_start = np.asarray(scenario.q0[: _base_dof(scenario)])
 
         def start_drive(root: Context) -> None:
             context = drive.drive.GetMyMutableContextFromRoot(root)
@@ -290,12 +305,14 @@ def _add_base_command(
         servo = builder.AddNamedSystem(
             "base_velocity_servo",
             BaseVelocityServo(
-                scenario.base_servo, stall_windows_s=scenario.faults.windows("base_stall")
+                scenario.base_servo,
+                stall_windows_s=scenario.faults.windows("base_stall"),
+                joints=scenario_robot(scenario).velocity_joints,
             ),
         )
         builder.Connect(command, servo.GetInputPort("velocity_command"))
         desired = servo.GetOutputPort("desired_state")
-        q_base = np.asarray(scenario.q0[:3])
+        q_base = np.asarray(scenario.q0[: _base_dof(scenario)])
         initializers.append(
             lambda root: servo.set_initial_base_position(
                 servo.GetMyMutableContextFromRoot(root), q_base
@@ -310,13 +327,21 @@ def _add_base_torque(
 ) -> None:
     """The ideal torque-controlled base (``base_actuator.mode: torque``): the OSF's own base
     torques Gamma[0:3], clipped at the base actuators' effort limits, to the plant."""
-    select = builder.AddNamedSystem("base_torque_select", MatrixGain(np.eye(BASE_DOF, NUM_JOINTS)))
-    limits = np.array([plant.GetJointActuatorByName(n).effort_limit() for n in BASE_JOINTS])
+    n = plant.num_velocities()
+    select = builder.AddNamedSystem("base_torque_select", MatrixGain(np.eye(BASE_DOF, n)))
+    limits = np.array([plant.GetJointActuatorByName(j).effort_limit() for j in ("x", "y", "theta")])
     assert np.all(limits > 0), limits
     clip = builder.AddNamedSystem("base_torque_limit", Saturation(-limits, limits))
     builder.Connect(torque.GetOutputPort("full_torque"), select.get_input_port())
     builder.Connect(select.get_output_port(), clip.get_input_port())
     builder.Connect(clip.get_output_port(), station.GetInputPort("base_torque"))
+
+
+def posture_joints(scenario: Scenario) -> PostureJoints:
+    """The posture's joint roles on the scenario's robot (its planar base first in q, the
+    facing joint by name)."""
+    robot = scenario_robot(scenario)
+    return PostureJoints.of(robot.velocity_joints, robot.torque_joints, robot.facing_joint)
 
 
 def arm_only_law(scenario: Scenario) -> bool:
@@ -378,7 +403,10 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
         ),
     )
     posture = builder.AddNamedSystem(
-        "posture_reference", PostureReferenceSource(scenario.posture, base_path=trajectory)
+        "posture_reference",
+        PostureReferenceSource(
+            scenario.posture, base_path=trajectory, joints=posture_joints(scenario)
+        ),
     )
 
     builder.Connect(
@@ -417,7 +445,9 @@ def make_experiment(scenario: Scenario, meshcat: Meshcat | None = None) -> Exper
             command = velocity.GetOutputPort("base_velocity")
         else:
             # A stationary base: commanded zero velocity (the paper's stand-alone arm).
-            still = builder.AddNamedSystem("base_still", ConstantVectorSource(np.zeros(3)))
+            still = builder.AddNamedSystem(
+                "base_still", ConstantVectorSource(np.zeros(_base_dof(scenario)))
+            )
             command = still.get_output_port()
         desired = _add_base_command(builder, scenario, command, station, initializers)
 
@@ -455,7 +485,7 @@ def initialize_context(experiment: Experiment, root_context: Context) -> None:
     plant = experiment.plant
     plant_context = plant.GetMyMutableContextFromRoot(root_context)
     plant.SetPositions(plant_context, np.asarray(scenario.q0))
-    plant.SetVelocities(plant_context, np.asarray(scenario.v0))
+    plant.SetVelocities(plant_context, np.asarray(initial_velocities(scenario)))
     for initialize in experiment.initializers:
         initialize(root_context)
     # The arm starts held (gravity compensated), not falling for the first torque period.
@@ -470,9 +500,13 @@ def initialize_context(experiment: Experiment, root_context: Context) -> None:
 
 
 def tool_poses(plant: MultibodyPlant, q: np.ndarray) -> list[RigidTransform]:
-    """X_WT at each column of ``q`` (9 x samples)."""
+    """X_WT at each column of ``q`` (joints x samples)."""
+    return frame_poses(plant, plant.GetFrameByName("tool_tip"), q)
+
+
+def frame_poses(plant: MultibodyPlant, frame, q: np.ndarray) -> list[RigidTransform]:
+    """X_W<frame> at each column of ``q`` (joints x samples)."""
     context = plant.CreateDefaultContext()
-    frame = plant.GetFrameByName("tool_tip")
     out = []
     for k in range(q.shape[1]):
         plant.SetPositions(context, q[:, k])

@@ -13,12 +13,14 @@ from mobile_osf.controllers.layouts import TaskReference  # noqa: E402
 from mobile_osf.controllers.osf_torque_controller import DIAGNOSTICS  # noqa: E402
 from mobile_osf.diagrams.experiment import (  # noqa: E402
     Experiment,
+    frame_poses,
     in_task_frame,
     pose_errors,
     reference_used,
     task_frame_rotations,
     tool_poses,
 )
+from mobile_osf.diagrams.scenario import scenario_robot  # noqa: E402
 
 
 def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> None:
@@ -37,7 +39,7 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
         "arm torque + base velocity"
     )
 
-    q = logs["state"][:9]
+    q = logs["state"][: logs["state"].shape[0] // 2]
     stride = max(1, q.shape[1] // 2000)
     poses = tool_poses(experiment.plant, q[:, ::stride])
 
@@ -83,20 +85,32 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
 
     ax = axes[1, 0]
     p_tool = np.array([X.translation() for X in poses]).T
-    ax.plot(q[0], q[1], label="base (x, y)")
+    robot = scenario_robot(scenario)
+    _, body = robot.base_body.split(":", 1)
+    plant = experiment.plant
+    # The base body's origin (the XR4000's and Ridgeback's chassis: (x, y) itself; a rail's
+    # carriage: x along the rail at the rail's y).
+    base_frame = plant.GetBodyByName(body).body_frame()
+    p_base = np.array([X.translation() for X in frame_poses(plant, base_frame, q[:, ::stride])]).T
+    ax.plot(p_base[0], p_base[1], label="base (x, y)")
     ax.plot(p_tool[0], p_tool[1], label="tool tip")
-    ax.plot(q[0, 0], q[1, 0], "ko", ms=4, label="start")
+    ax.plot(p_base[0, 0], p_base[1, 0], "ko", ms=4, label="start")
     ax.set(xlabel="x (m)", ylabel="y (m)", title="Paths seen from above")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
 
     ax = axes[1, 1]
-    base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
+    n = logs["state"].shape[0] // 2
+    joints = robot.velocity_joints
+    translational = [n + i for i, j in enumerate(joints) if j in ("x", "y")]
+    base_speed = np.linalg.norm(logs["state"][translational], axis=0)
     ax.plot(t, base_speed, label="base speed")
     ax.set(xlabel="time (s)", ylabel="speed (m/s)", title="Base motion")
     yaw = ax.twinx()
-    yaw.plot(t, np.abs(logs["state"][11]), color="C1", lw=0.8, label="|yaw rate|")
+    if "theta" in joints:
+        yaw.plot(t, np.abs(logs["state"][n + joints.index("theta")]), color="C1", lw=0.8,
+                 label="|yaw rate|")  # fmt: skip
     yaw.set_ylabel("yaw rate (rad/s)")
     handles = ax.get_legend_handles_labels()
     more = yaw.get_legend_handles_labels()
@@ -172,7 +186,7 @@ def plot_coverage(
             return p_W[:2]
         return (coverage.X_WB.inverse().multiply(p_W))[:2]
 
-    q = logs["state"][:9]
+    q = logs["state"][: logs["state"].shape[0] // 2]
     stride = max(1, q.shape[1] // 4000)
     poses = tool_poses(experiment.plant, q[:, ::stride])
     p_tool = to_plot(np.array([X.translation() for X in poses]).T)

@@ -750,7 +750,7 @@ def force_signals(result) -> dict[str, FloatArray]:
     axis = scenario.task.wrench_axis_F
     model = make_controller_plant(scenario)
     plant, ctx = model.plant, model.context
-    q = log["state"][:9]
+    q = log["state"][: model.num_joints]
     poses = []
     for k in range(q.shape[1]):
         plant.SetPositions(ctx, q[:, k])

@@ -22,7 +22,8 @@ def solve_tool_pose(
 ) -> tuple[bool, np.ndarray]:
     """Solves for q with tool_tip at ``p_WT`` and tool +Z along ``z_W``.
 
-    ``base_fixed`` pins [x, y, theta]; otherwise the base is free. ``R_WT``, if given, fixes
+    ``base_fixed`` pins the base's joints, the first of q ([x, y, theta] for a planar
+    base); otherwise the base is free. ``R_WT``, if given, fixes
     the whole orientation (then ``z_W`` must be its third column). Returns (success, q).
     """
     ik = InverseKinematics(plant, with_joint_limits=True)
@@ -40,7 +41,8 @@ def solve_tool_pose(
     q = ik.q()
     prog = ik.get_mutable_prog()
     if base_fixed is not None:
-        prog.AddBoundingBoxConstraint(base_fixed, base_fixed, q[:3])
+        base_fixed = np.asarray(base_fixed, float)
+        prog.AddBoundingBoxConstraint(base_fixed, base_fixed, q[: len(base_fixed)])
     # Stay near the guess: picks one branch (elbow up, wrist flip) out of many.
     prog.AddQuadraticErrorCost(np.eye(len(q_guess)), q_guess, q)
     prog.SetInitialGuess(q, q_guess)

@@ -16,18 +16,14 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import (
-    COULOMB_MOTOR_NEGATIVE_NM,
-    COULOMB_MOTOR_POSITIVE_NM,
-    GEAR_RATIOS,
+    PUMA560_FRICTION,
     SPREAD,
     VISCOUS_NMS,
     FrictionModelConfig,
+    FrictionTable,
     friction_torque,
     mismatch_factors,
 )
-from mobile_osf.models import NUM_JOINTS
-
-NUM_BASE = 3
 
 
 @dataclass(kw_only=True)
@@ -78,9 +74,9 @@ class ArmFrictionConfig(Config, prefix="arm_friction"):
             smoothing_radps=self.smoothing_radps,
         )
 
-    def factors(self) -> np.ndarray:
-        """The real arm's per-joint factors on the tabled friction (6)."""
-        return mismatch_factors(self.seed, self.mismatch_spread)
+    def factors(self, num_joints: int = 6) -> np.ndarray:
+        """The real arm's per-joint factors on the tabled friction (one per arm joint)."""
+        return mismatch_factors(self.seed, self.mismatch_spread, num_joints)
 
 
 def _arm_torque(v_arm: np.ndarray, model: FrictionModelConfig, factors: np.ndarray) -> np.ndarray:
@@ -105,17 +101,27 @@ class JointFriction(LeafSystem):
 
     ``state`` is the plant's [q; v] (18: base x, y, theta then q1..q6; velocities in the
     same order); ``generalized_force`` (9, N m; zero on the base joints) goes to the plant's
-    applied generalized force input. On arm joint j it is ``f_j`` times the tabled Coulomb
-    friction with its breakaway peak, plus ``(f_j - 1) B G^2`` viscous on top of the SDF's
-    damping, with ``f`` the config's seeded mismatch factors (fixed at construction).
+    applied generalized force input. For another robot: ``table`` is its arm's friction
+    table, the arm's joints q[num_base:], the sizes 2n and n. On arm joint j it is ``f_j``
+    times the tabled Coulomb friction with its breakaway peak, plus ``(f_j - 1) B G^2``
+    viscous on top of the SDF's damping, with ``f`` the config's seeded mismatch factors
+    (fixed at construction).
     Direct feedthrough from the velocities, evaluated at every plant step.
     """
 
-    def __init__(self, config: ArmFrictionConfig):
+    def __init__(
+        self,
+        config: ArmFrictionConfig,
+        *,
+        table: FrictionTable = PUMA560_FRICTION,
+        num_base: int = 3,
+    ):
         super().__init__()
         config.validate()
         self._model = config.friction_model()
-        self._factors = config.factors()
+        self._factors = config.factors(table.size)
+        self._num_base = num_base
+        self._num_joints = num_base + table.size
         # _arm_torque's law per joint on Python floats (it runs at every plant step; a
         # dozen numpy calls on six numbers cost several times the arithmetic):
         # (gear sign, Coulomb level motor-positive, motor-negative, factor, viscous excess).
@@ -129,11 +135,11 @@ class JointFriction(LeafSystem):
                 float((f - 1.0) * b),
             )
             for g, cp, cn, f, b in zip(
-                GEAR_RATIOS,
-                COULOMB_MOTOR_POSITIVE_NM,
-                COULOMB_MOTOR_NEGATIVE_NM,
+                table.motor_sign,
+                table.coulomb_positive_Nm,
+                table.coulomb_negative_Nm,
                 self._factors,
-                VISCOUS_NMS,
+                table.viscous_Nms,
                 strict=True,
             )
         ]
@@ -143,10 +149,9 @@ class JointFriction(LeafSystem):
             1.0 / m.stribeck_velocity_radps,
             1.0 / m.smoothing_radps,
         )
-        self._state_port = self.DeclareVectorInputPort(name="state", size=2 * NUM_JOINTS)
-        self.DeclareVectorOutputPort(
-            name="generalized_force", size=NUM_JOINTS, calc=self._calc_force
-        )
+        n = self._num_joints
+        self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
+        self.DeclareVectorOutputPort(name="generalized_force", size=n, calc=self._calc_force)
 
     @property
     def factors(self) -> np.ndarray:
@@ -155,14 +160,15 @@ class JointFriction(LeafSystem):
 
     def _calc_force(self, context: Context, output: BasicVector) -> None:
         # _arm_torque's arithmetic on floats (tests/test_joint_friction.py: equal to 1e-12).
-        v_arm = self._state_port.Eval(context)[NUM_JOINTS + NUM_BASE :].tolist()
+        n, nb = self._num_joints, self._num_base
+        v_arm = self._state_port.Eval(context)[n + nb :].tolist()
         peak, inv_vs, inv_eps = self._shape
-        force = [0.0] * NUM_JOINTS
+        force = [0.0] * n
         for j, (v, (sign, c_pos, c_neg, f, b_excess)) in enumerate(
             zip(v_arm, self._joints, strict=True)
         ):
             coulomb = c_pos if sign * v >= 0.0 else c_neg
             x = v * inv_vs
             level = coulomb * (1.0 + peak * math.exp(-x * x))
-            force[NUM_BASE + j] = -(level * math.tanh(v * inv_eps)) * f - b_excess * v
+            force[nb + j] = -(level * math.tanh(v * inv_eps)) * f - b_excess * v
         output.SetFromVector(force)

@@ -31,7 +31,13 @@ PAPERS_EXPERIMENTS = (
     "polish_stationary",
     "polish_moving",
 )
-OURS = ("polish_sweep",)
+OURS = (
+    "polish_sweep",
+    "free_motion_panda",
+    "polish_moving_panda",
+    "polish_sweep_panda",
+    "polish_sweep_rail",
+)
 EXPERIMENTS = PAPERS_EXPERIMENTS + OURS
 
 # The hardware profiles a report compares (diagrams/profiles.yaml); bounds are checked on
@@ -52,6 +58,15 @@ PAPER = {
     # a property of its base motion: the sweep is held to polish_moving's bounds.
     "polish_sweep": "ours, not the paper's; held to polish_moving's: force within +-2 N; "
     "motion error within 7 cm",
+    # The second robot (a Panda-class arm on a Ridgeback-class base), held to the bounds of
+    # the PUMA's runs of the same task.
+    "free_motion_panda": "ours, the second robot; held to free_motion_low's: X error within +-1 cm",
+    "polish_moving_panda": "ours, the second robot; held to polish_moving's: force within "
+    "+-2 N; motion error within 7 cm",
+    "polish_sweep_panda": "ours, the second robot; held to polish_moving's: force within "
+    "+-2 N; motion error within 7 cm",
+    "polish_sweep_rail": "ours, the PUMA on a linear rail; held to polish_moving's: force "
+    "within +-2 N; motion error within 7 cm",
 }
 
 # The experiments with a force task: their contact must never be lost after first contact.
@@ -61,6 +76,9 @@ FORCE_TASKS = (
     "polish_stationary",
     "polish_moving",
     "polish_sweep",
+    "polish_moving_panda",
+    "polish_sweep_panda",
+    "polish_sweep_rail",
 )
 
 # The still-base runs repeated under the 9-joint law (``still_base_law: full``, the base
@@ -246,7 +264,7 @@ def experiment_checks(name: str, results: dict[str, dict]) -> list[Check]:
     m = results.get(name)
     paper = PAPER.get(name, "-")
     checks = []
-    if name == "free_motion_low":
+    if name in ("free_motion_low", "free_motion_panda"):
         checks.append(
             _error_bound("X position error, max", paper, m, "position_error_max_m", "m", 0.01, 0)
         )
@@ -307,7 +325,13 @@ def experiment_checks(name: str, results: dict[str, dict]) -> list[Check]:
         )
     elif name == "polish_stationary":
         checks.append(_error_bound("force error, max", paper, m, "force_error_max_N", "N", 2.0))
-    elif name in ("polish_moving", "polish_sweep"):
+    elif name in (
+        "polish_moving",
+        "polish_sweep",
+        "polish_moving_panda",
+        "polish_sweep_panda",
+        "polish_sweep_rail",
+    ):
         checks.append(_error_bound("force error, max", paper, m, "force_error_max_N", "N", 2.0))
         checks.append(_error_bound("motion error, max", paper, m, "motion_error_max_m", "m", 0.07))
     checks.append(

@@ -20,7 +20,6 @@ from pydrake.systems.framework import Context, EventStatus
 from mobile_osf.controllers import osf_kernel
 from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.controllers.layouts import TaskReference
-from mobile_osf.controllers.osf_torque_controller import DIAGNOSTICS
 from mobile_osf.diagrams.environment import versions
 from mobile_osf.diagrams.experiment import (
     Experiment,
@@ -41,6 +40,7 @@ from mobile_osf.diagrams.scenario import (
     ScenarioError,
     load_layers,
     scenario_path,
+    scenario_robot,
 )
 from mobile_osf.diagrams.step_response import (
     mean_step_settle_s,
@@ -388,7 +388,10 @@ def compute_metrics(
     scenario = experiment.scenario
     t = logs["t"]
     diag = logs["osf_diagnostics"]
-    ix = {name: i for i, name in enumerate(DIAGNOSTICS)}
+    controller = experiment.diagram.GetSubsystemByName("osf_torque_controller")
+    ix = {name: i for i, name in enumerate(controller.diagnostic_names)}
+    robot = scenario_robot(scenario)
+    n = len(robot.velocity_joints) + len(robot.torque_joints)
     ref = logs["task_reference"]
     s = TaskReference.slices()
     task = scenario.task
@@ -408,8 +411,8 @@ def compute_metrics(
     window = t >= t0
     mask_W = ref[s["position_mask_W"]][:, 0] > 0.5
     mask = np.asarray(task.motion_mask_F, float)
-    poses = tool_poses(experiment.plant, logs["state"][:9])
-    measured_poses = tool_poses(experiment.plant, logs["measured_state"][:9])
+    poses = tool_poses(experiment.plant, logs["state"][:n])
+    measured_poses = tool_poses(experiment.plant, logs["measured_state"][:n])
     e_measured = np.concatenate([diag[ix["erx"] : ix["erz"] + 1], diag[ix["ex"] : ix["ez"] + 1]])
     e_true = pose_errors(poses, reference_used(ref))
 
@@ -509,16 +512,11 @@ def compute_metrics(
             )
 
     limits = np.array(
-        [
-            experiment.plant.get_joint_actuator(i).effort_limit()
-            for i in experiment.plant.GetJointActuatorIndices(
-                experiment.plant.GetModelInstanceByName("puma560")
-            )
-        ]
+        [experiment.plant.GetJointActuatorByName(j).effort_limit() for j in robot.torque_joints]
     )
     # What the controller asked for, before the clip at the effort limits: the applied torque
     # is clipped by construction, so only the command can show a limit being exceeded.
-    torque_peak = np.abs(logs["full_torque"][3:]).max(axis=1) / limits
+    torque_peak = np.abs(logs["full_torque"][len(robot.velocity_joints) :]).max(axis=1) / limits
     # How fast the applied torque changes, per joint: the largest step between two samples
     # (one torque tick) divided by the tick in ms, from the first tick on (the jump from
     # the held start torque to the first command included).
@@ -529,7 +527,9 @@ def compute_metrics(
         if arm_torque.shape[1] > 1
         else np.zeros(arm_torque.shape[0])
     )
-    base_speed = np.linalg.norm(logs["state"][9:11], axis=0)
+    # The base's translational speed: of its x and y joints (a rail's x alone).
+    translational = [n + i for i, j in enumerate(robot.velocity_joints) if j in ("x", "y")]
+    base_speed = np.linalg.norm(logs["state"][translational], axis=0)
     # How far along world x and y the pad travelled while in contact: the surface covered.
     contact_extent = None
     if has_force and in_contact.any():
@@ -566,7 +566,7 @@ def compute_metrics(
         "torque_peak_fraction": [float(v) for v in torque_peak],
         "torque_rate_peak_Nm_per_ms": [float(v) for v in torque_rate],
         "torque_saturated_fraction_of_ticks": float(
-            np.mean(diag[ix["sat1"] : ix["sat6"] + 1].max(axis=0) > 0.5)
+            np.mean(diag[ix["sat1"] : ix[f"sat{len(robot.torque_joints)}"] + 1].max(axis=0) > 0.5)
         ),
         "singularity_floor_fraction_of_ticks": float(np.mean(diag[ix["floored"]] > 0.5)),
         # The edge rule cutting the force setpoint, and the search after a lost contact held

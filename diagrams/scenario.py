@@ -52,7 +52,7 @@ from mobile_osf.diagrams.yaml_input import (
     reject_tags,
     yaml_problem,
 )
-from mobile_osf.models import NUM_JOINTS, SCENES
+from mobile_osf.models import SCENES, RobotDescription, robot_description
 
 
 class ScenarioError(ValueError):
@@ -186,11 +186,13 @@ PLANT_RANGES = {
     "contact_surface_representation": span(choices=ALLOWED_SURFACES),
 }
 
-# Joint positions [x m, y m, theta rad, q1..q6 rad]: the lab is metres across, and an angle
-# past 100 rad is not a configuration anyone means.
-_JOINT_POSITIONS = {"low": -100.0, "high": 100.0, "unit": "m or rad", "size": NUM_JOINTS}
+# Joint positions [x m, y m, theta rad, q1..q6 rad] (the robot's q): the lab is metres
+# across, and an angle past 100 rad is not a configuration anyone means. Their number is the
+# robot's (checked in Scenario._cross_checks).
+MAX_JOINTS = 64
+_JOINT_POSITIONS = {"low": -100.0, "high": 100.0, "unit": "m or rad", "max_size": MAX_JOINTS}
 # Joint velocities [m/s, rad/s]: the base tops out at 1.5 m/s, the PUMA's joints at a few rad/s.
-_JOINT_VELOCITIES = {"low": -100.0, "high": 100.0, "unit": "m/s or rad/s", "size": NUM_JOINTS}
+_JOINT_VELOCITIES = {"low": -100.0, "high": 100.0, "unit": "m/s or rad/s", "max_size": MAX_JOINTS}
 
 
 @dataclass(kw_only=True)
@@ -209,15 +211,24 @@ class Scenario(Config):
     # The built-in scenarios default to "paper".
     hardware: str = rng("ideal", choices=HARDWARE_PROFILES)
 
+    # The robot: one of models.ROBOTS, "puma_xr4000" (the paper's PUMA 560 on the Nomad
+    # XR4000, q = [x, y, theta, q1..q6]), "panda_ridgeback" (a Franka Panda-class 7-DOF arm
+    # on a Ridgeback-class base, q = [x, y, theta, q1..q7]) or "puma_rail" (the PUMA on a
+    # linear rail, q = [x, q1..q6]); or a robot YAML file (a path ending in .yaml: README,
+    # "Bringing your own robot"). Every joint vector below (q0, v0, posture.q_d) has the
+    # robot's joints, in its order.
+    robot: str = text("puma_xr4000")
     # MultibodyPlant settings (ranges: PLANT_RANGES); time_step in (0, 1e-3] s, a discrete
     # approximation that honours PD actuators (lagged, sap or similar).
     plant: MultibodyPlantConfig = struct(_default_plant_config, **PLANT_RANGES)
     # Environment: "canopy", "table" or "empty".
     scene: str = rng("canopy", choices=tuple(SCENES))
-    # Initial positions [x m, y m, theta rad, q1..q6 rad], 9 values in [-100, 100].
+    # Initial positions, one per joint of the robot (the PUMA's [x m, y m, theta rad, q1..q6
+    # rad]: 9 values), each in [-100, 100].
     q0: list[float] = rng(DEFAULT_Q0, **_JOINT_POSITIONS)
-    # Initial velocities, 9 values in [-100, 100], SI units.
-    v0: list[float] = rng([0.0] * NUM_JOINTS, **_JOINT_VELOCITIES)
+    # Initial velocities, one per joint of the robot, each in [-100, 100], SI units; empty
+    # (the default): at rest.
+    v0: list[float] = rng([], **_JOINT_VELOCITIES)
     base_actuator: BaseActuatorConfig = field(default_factory=BaseActuatorConfig)
     # Friction on the simulated arm's joints (never in the controller's model).
     arm_friction: ArmFrictionConfig = field(default_factory=ArmFrictionConfig)
@@ -263,6 +274,7 @@ class Scenario(Config):
 
     def _cross_checks(self) -> None:
         """The rules between sections (each field already in its range)."""
+        check_robot(self)
         check_fault_hardware(self)
         if self.duration_s < self.gains.period_s:
             raise ValueError(
@@ -334,6 +346,76 @@ class Scenario(Config):
                     f"base_drive.limp_timeout_s must be > {gap:g} s (the longest gap between "
                     f"commands on a healthy link), got {timeout!r}"
                 )
+
+
+def _joint_list(robot: RobotDescription) -> str:
+    joints = robot.velocity_joints + robot.torque_joints
+    return ", ".join(joints) if len(joints) <= 4 else f"{joints[0]} ... {joints[-1]}"
+
+
+def check_robot(self: Scenario) -> None:
+    """The joint vectors against the robot's joints, and its friction table where a field
+    needs it (Scenario._cross_checks)."""
+    try:
+        robot = robot_description(self.robot)
+    except ValueError as e:
+        raise ValueError(str(e) if str(e).startswith("robot") else f"robot: {e}") from None
+    n = len(robot.velocity_joints) + len(robot.torque_joints)
+    na = len(robot.torque_joints)
+    joints = f"robot {robot.name}'s {n} joints ({_joint_list(robot)})"
+    vectors = [("q0", self.q0, False), ("v0", self.v0, True)]
+    if not self.posture_from_q0:
+        vectors.append(("posture.q_d", self.posture.q_d, False))
+    for name, value, may_be_empty in vectors:
+        if len(value) != n and not (may_be_empty and not value):
+            empty = " (or empty: at rest)" if may_be_empty else ""
+            raise ValueError(
+                f"{name} must be {n} numbers{empty}, one per joint of {joints}, got {len(value)}"
+            )
+    if self.encoders.enabled and len(self.encoders.counts_per_degree) != na:
+        raise ValueError(
+            f"encoders.counts_per_degree must be {na} numbers, one per torque-controlled "
+            f"joint of robot {robot.name}, got {len(self.encoders.counts_per_degree)}"
+        )
+    if tuple(robot.velocity_joints) != ("x", "y", "theta"):
+        # The XR4000's drive, odometry, the base-state predictor, the torque base and the
+        # coverage path act on a planar base's x, y and theta.
+        base = ", ".join(robot.velocity_joints)
+        for name, on in (
+            ("base_drive.enabled", self.base_drive.enabled),
+            ("odometry.enabled", self.odometry.enabled),
+            ("link.predict_base_state", self.link.enabled and self.link.predict_base_state),
+            ("base_actuator.mode torque", self.base_actuator.mode == "torque"),
+            ("path.enabled", self.path.enabled),
+        ):
+            if on:
+                raise ValueError(
+                    f"{name} needs a planar base (x, y, theta); robot {robot.name}'s base has "
+                    f"{base}: turn it off"
+                )
+    if not robot.friction:
+        for name, on in (
+            ("arm_friction.enabled", self.arm_friction.enabled),
+            ("friction_compensation.joint", self.friction_compensation.joint),
+        ):
+            if on:
+                raise ValueError(
+                    f"{name} needs the arm's joint friction table; robot {robot.name} has "
+                    "none: set it false"
+                )
+
+
+def scenario_robot(scenario: Scenario) -> RobotDescription:
+    """The robot a scenario runs (models.robot_description(scenario.robot))."""
+    return robot_description(scenario.robot)
+
+
+def initial_velocities(scenario: Scenario) -> list[float]:
+    """``v0``, or zeros for each of the robot's joints when it is empty (at rest)."""
+    if scenario.v0:
+        return list(scenario.v0)
+    robot = scenario_robot(scenario)
+    return [0.0] * (len(robot.velocity_joints) + len(robot.torque_joints))
 
 
 def scenario_path(scenario: Scenario):

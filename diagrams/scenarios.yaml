@@ -287,6 +287,177 @@ polish_sweep:
     settle_s: 1.0
     switch_settle_s: 0.5
 
+# --- The second robot: a Franka Panda-class 7-DOF arm on a Ridgeback-class base -------------
+# (models/panda.sdf, models/ridgeback.sdf; robot panda_ridgeback). On the `paper` hardware
+# the XR4000's drive, link, odometry and the JR3 are kept as they are (their figures are
+# the paper's, assumed here for a Ridgeback-class base); the arm's own non-idealities are
+# what is known or assumed of a Panda: encoders of 2^16 counts per joint revolution
+# (182.04 counts/deg, assumed: no published figure used), and no joint friction table
+# (Gaz et al.'s is a different law, not modelled), so neither the arm's friction nor its
+# feed-forward.
+
+free_motion_panda:
+  name: free_motion_panda
+  # free_motion_low's task on the Panda: the tool held still 0.55 m ahead of the base, pad
+  # down, while the base drives the 40 x 14 cm ellipse through the null space (30 s).
+  robot: panda_ridgeback
+  scene: empty
+  duration_s: 32.0
+  q0: [0.0, 0.0, 1.5707963267948966, 0.0, -0.2, 0.0, -2.1, 0.0, 1.9, 0.785]
+  solve_q0: true
+  encoders: {counts_per_degree: [182.04, 182.04, 182.04, 182.04, 182.04, 182.04, 182.04]}
+  arm_friction: {enabled: false}
+  friction_compensation: {joint: false}
+  task:
+    p0_W: [0.0, 0.55, 0.55]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+  posture:
+    mode: ellipse
+    k_base: 2.0
+    ellipse_period_s: 30.0
+    ramp_s: 2.0
+  metrics:
+    settle_s: 1.0
+
+polish_moving_panda:
+  name: polish_moving_panda
+  # polish_moving's task and law on the Panda: pad pressed at 10 N, zero moments, strokes
+  # along the canopy, the base free under the facing potential (on Panda joint 1) and a
+  # weak anchor. The Ridgeback is 0.96 m long: facing the canopy its front stays clear of
+  # the stand (|y| <= 0.25) from y = -0.75, where the Panda reaches the canopy's flank, not
+  # its crown; the pad polishes at y = -0.15 (the surface 22 deg from level there).
+  robot: panda_ridgeback
+  scene: canopy
+  duration_s: 14.0
+  q0: [0.0, -0.75, 1.5707963267948966, 0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.785]
+  solve_q0: true
+  encoders: {counts_per_degree: [182.04, 182.04, 182.04, 182.04, 182.04, 182.04, 182.04]}
+  arm_friction: {enabled: false}
+  friction_compensation: {joint: false}
+  gains:
+    kp_force: 0.1
+    ki_force: 3.0
+    kv_force: 60.0
+  task:
+    p0_W: [0.0, -0.15, 0.845]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    sine_amplitude_W: [0.12, 0.0, 0.0]
+    sine_period_s: 6.0
+    sine2_amplitude_W: [0.0, 0.04, 0.0]
+    sine2_period_s: 4.0
+    start_s: 2.0
+    ramp_s: 1.0
+  posture:
+    mode: facing
+    k_facing: 5.0
+    k_anchor: 0.1
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5
+
+polish_sweep_panda:
+  name: polish_sweep_panda
+  # polish_sweep on the Panda: a 1 m sweep along the canopy's flank (+-0.5 m along X in
+  # 40 s) with +-4 cm polishing strokes across it (5 s); the base carries the arm along
+  # (the sweep's line through the null-space posture) and turns to face the tool.
+  robot: panda_ridgeback
+  scene: canopy
+  duration_s: 44.0
+  q0: [0.0, -0.75, 1.5707963267948966, 0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.785]
+  solve_q0: true
+  encoders: {counts_per_degree: [182.04, 182.04, 182.04, 182.04, 182.04, 182.04, 182.04]}
+  arm_friction: {enabled: false}
+  friction_compensation: {joint: false}
+  gains:
+    kp_force: 0.1
+    ki_force: 3.0
+    kv_force: 60.0
+  task:
+    p0_W: [0.0, -0.15, 0.845]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    sine_amplitude_W: [0.5, 0.0, 0.0]
+    sine_period_s: 40.0
+    sine_phase_rad: 3.141592653589793
+    sine2_amplitude_W: [0.0, 0.04, 0.0]
+    sine2_period_s: 5.0
+    start_s: 2.0
+    ramp_s: 2.0
+  posture:
+    mode: ellipse_facing
+    k_base: 1.0
+    k_facing: 1.0
+    ellipse_major_m: 1.0
+    ellipse_minor_m: 0.0
+    ellipse_period_s: 40.0
+    ellipse_start_s: 2.0
+    ramp_s: 2.0
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5
+
+# --- The third configuration: the PUMA on a 1-DOF linear rail (a polishing cell's 7th axis) --
+# (models/linear_rail.sdf; robot puma_rail, q = [x, q1..q6]). The rail is a servo axis of
+# the cell's own controller: no XR4000 drive, no network link, no odometry (its position is
+# the axis's own encoder, exact here); the arm's hardware is the paper's PUMA.
+
+polish_sweep_rail:
+  name: polish_sweep_rail
+  # polish_sweep on the rail: from the crown, the 1 m sweep along the canopy with +-8 cm
+  # strokes across it; the rail carries the arm along x (the sweep's line through the
+  # null-space posture) while joint 1 is held to face the tool (eq. 9).
+  robot: puma_rail
+  scene: canopy
+  duration_s: 44.0
+  q0: [0.0, 0.21, 0.63, -2.759, 0.0, -1.013, -1.36]
+  solve_q0: true
+  base_drive: {enabled: false}
+  link: {enabled: false}
+  odometry: {enabled: false}
+  gains:
+    kp_force: 0.1
+    ki_force: 3.0
+    kv_force: 60.0
+  task:
+    p0_W: [0.0, 0.0, 0.86]
+    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    task_frame_is_tool: true
+    motion_mask_F: [0, 0, 1, 1, 1, 0]
+    position_mask_W: [1, 1, 0]
+    wrench_axis_F: 5
+    force_high_N: 10.0
+    force_low_N: 10.0
+    sine_amplitude_W: [0.5, 0.0, 0.0]
+    sine_period_s: 40.0
+    sine_phase_rad: 3.141592653589793
+    sine2_amplitude_W: [0.0, 0.08, 0.0]
+    sine2_period_s: 5.0
+    start_s: 2.0
+    ramp_s: 2.0
+  posture:
+    mode: ellipse_facing
+    k_base: 1.0
+    k_facing: 1.0
+    ellipse_major_m: 1.0
+    ellipse_minor_m: 0.0
+    ellipse_period_s: 40.0
+    ellipse_start_s: 2.0
+    ramp_s: 2.0
+  metrics:
+    settle_s: 1.0
+    switch_settle_s: 0.5
+
 polish_canopy:
   # Ours (issue 14): polishing the whole canopy along a coverage path planned from its
   # footprint and height range only (diagrams/coverage.py), with the base carrying the arm

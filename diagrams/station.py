@@ -26,7 +26,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain
 
 from mobile_osf import models
-from mobile_osf.controllers.base_velocity_servo import BASE_DOF
+from mobile_osf.controllers.base_velocity_servo import BASE_DOF, PLANAR_JOINTS, base_axes
 from mobile_osf.controllers.controller_plant import ControllerPlant
 from mobile_osf.controllers.friction import FRICTION_TABLES
 from mobile_osf.diagrams.base_drive import (
@@ -35,24 +35,57 @@ from mobile_osf.diagrams.base_drive import (
     drive_servo_gains,
 )
 from mobile_osf.diagrams.joint_friction import JointFriction
-from mobile_osf.diagrams.scenario import Scenario, validate_scenario
-from mobile_osf.models import NUM_JOINTS
+from mobile_osf.diagrams.scenario import Scenario, scenario_robot, validate_scenario
 
-BASE_BODY = "chassis"
+PLANAR_BASE_JOINTS = PLANAR_JOINTS
+"""A planar base's joints x, y, theta (the XR4000's drive, odometry and caster scrub act on
+all three); the station's base has some of them, first in q (a rail: x alone)."""
 
 
-def _base_inertia_diagonal(q0: np.ndarray) -> np.ndarray:
+def _base_inertia_diagonal(robot: models.RobotDescription, q0: np.ndarray) -> np.ndarray:
     """The robot's joint-space inertia on x, y, theta at ``q0`` (kg, kg, kg m^2)."""
     plant = MultibodyPlant(time_step=0.0)
-    models.add_mobile_puma(plant, Parser(plant))
+    models.add_robot(plant, Parser(plant), robot)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q0)
     return np.diag(plant.CalcMassMatrix(context))[:BASE_DOF]
 
 
+def check_station_robot(
+    plant: MultibodyPlant, robot: models.RobotDescription, instances: models.RobotInstances
+) -> None:
+    """The station's shape: the robot's velocity joints are a base's (some of x, y,
+    theta, in that order), first in q, and its torque joints the arm part's actuated joints,
+    in actuator order (arm_torque is that part's actuation). The controllers alone take any
+    split."""
+    try:
+        base_axes(robot.velocity_joints)
+    except ValueError as e:
+        raise ValueError(f"robot {robot.name}: the station's base: {e}") from None
+    order = [plant.GetJointByName(name).velocity_start() for name in robot.velocity_joints]
+    order += [plant.GetJointByName(name).velocity_start() for name in robot.torque_joints]
+    if order != list(range(plant.num_velocities())):
+        raise ValueError(
+            f"robot {robot.name}: the station needs q = [velocity_joints, torque_joints] in "
+            "that order"
+        )
+    actuated = [
+        plant.get_joint_actuator(i).joint().name()
+        for i in plant.GetJointActuatorIndices(instances.arm)
+    ]
+    if actuated != list(robot.torque_joints):
+        raise ValueError(
+            f"robot {robot.name}: torque_joints must be the arm part's actuated joints in "
+            f"actuator order ({', '.join(actuated)})"
+        )
+
+
 def _configure_base_actuators(
-    plant: MultibodyPlant, base: models.ModelInstanceIndex, scenario: Scenario
+    plant: MultibodyPlant,
+    base: models.ModelInstanceIndex,
+    scenario: Scenario,
+    robot: models.RobotDescription,
 ) -> None:
     """Makes the base actuators velocity loops (PD with p = 0); must precede Finalize. The
     XR4000's drive (``base_drive.enabled``) makes them its position servo instead, with
@@ -61,12 +94,13 @@ def _configure_base_actuators(
     gains = scenario.base_actuator
     if scenario.base_drive.enabled:
         kp_xyt, kd_xyt = drive_servo_gains(
-            _base_inertia_diagonal(np.asarray(scenario.q0)), scenario.base_drive
+            _base_inertia_diagonal(robot, np.asarray(scenario.q0)), scenario.base_drive
         )
     else:
         kp_xyt = (0.0, 0.0, 0.0)
         kd_xyt = (gains.kd_translation, gains.kd_translation, gains.kd_rotation)
-    by_joint = dict(zip(models.BASE_JOINTS, zip(kp_xyt, kd_xyt, strict=True), strict=True))
+    # By joint name: a base with fewer joints (a rail's x) takes its joints' gains.
+    by_joint = dict(zip(PLANAR_BASE_JOINTS, zip(kp_xyt, kd_xyt, strict=True), strict=True))
     for index in plant.GetJointActuatorIndices():
         actuator = plant.get_joint_actuator(index)
         if actuator.model_instance() != base:
@@ -121,24 +155,34 @@ def make_station(
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     parser = Parser(plant)
-    robot = models.add_mobile_puma(plant, parser)
+    description = scenario_robot(scenario)
+    robot = models.add_robot(plant, parser, description)
     parser.AddModels(url=models.SCENES[scenario.scene])
     torque_base = scenario.base_actuator.mode == "torque"
     if not torque_base:
-        _configure_base_actuators(plant, robot.base, scenario)
+        _configure_base_actuators(plant, robot.base, scenario, description)
     if scenario.base_drive.enabled:
         # The drive's force is finite: the velocity loop saturates at the drive's limits.
         apply_drive_limits(plant, robot.base, scenario.base_drive)
     if arm_pd_gains is not None:
         _configure_arm_actuators(plant, robot.arm, arm_pd_gains)
     plant.Finalize()
+    check_station_robot(plant, description, robot)
+    n = plant.num_velocities()
     plant.SetDefaultPositions(np.asarray(scenario.q0))
 
     # Forces the controller knows nothing of, on the plant's applied generalized force: the
     # arm's joint friction and the base's caster scrub and wheel slip.
     applied = []
     if scenario.arm_friction.enabled:
-        friction = builder.AddNamedSystem("joint_friction", JointFriction(scenario.arm_friction))
+        friction = builder.AddNamedSystem(
+            "joint_friction",
+            JointFriction(
+                scenario.arm_friction,
+                table=FRICTION_TABLES[description.friction],
+                num_base=len(description.velocity_joints),
+            ),
+        )
         builder.Connect(plant.get_state_output_port(), friction.GetInputPort("state"))
         applied.append(friction.GetOutputPort("generalized_force"))
     if scenario.base_drive.enabled:
@@ -151,14 +195,14 @@ def make_station(
         # [Fx, Fy, Mz] on the base joints, zero on the arm's.
         to_joints = builder.AddNamedSystem(
             "base_disturbance_to_joints",
-            MatrixGain(np.eye(NUM_JOINTS, BASE_DOF)),
+            MatrixGain(np.eye(n, BASE_DOF)),
         )
         builder.Connect(disturbance, to_joints.get_input_port())
         applied.append(to_joints.get_output_port())
     if len(applied) == 1:
         builder.Connect(applied[0], plant.get_applied_generalized_force_input_port())
     elif applied:
-        adder = builder.AddNamedSystem("applied_forces", Adder(len(applied), NUM_JOINTS))
+        adder = builder.AddNamedSystem("applied_forces", Adder(len(applied), n))
         for i, port in enumerate(applied):
             builder.Connect(port, adder.GetInputPort(f"u{i}"))
         builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
@@ -260,11 +304,13 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
         validate_scenario(scenario)
     plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
-    robot = models.add_mobile_puma(plant, parser)
+    description = scenario_robot(scenario)
+    robot = models.add_robot(plant, parser, description)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     config = scenario.controller_model
-    chassis: RigidBody = plant.GetBodyByName(BASE_BODY, robot.base)
+    part, body = description.base_body.split(":", 1)
+    chassis: RigidBody = plant.GetBodyByName(body, robot.parts[part])
     M_BBo_B = chassis.default_spatial_inertia()
     if config.base_inertia == "diagonal":
         M_BBo_B = diagonal_base_inertia(M_BBo_B)
@@ -282,7 +328,7 @@ def make_controller_plant(scenario: Scenario, *, validated: bool = False) -> Con
             context, SpatialInertia(mass, M_TTo_T.get_com(), M_TTo_T.get_unit_inertia())
         )
     plant.SetPositions(context, np.asarray(scenario.q0))
-    return controller_plant_of(plant, context, models.PUMA_XR4000)
+    return controller_plant_of(plant, context, description)
 
 
 def tool_pose(plant: MultibodyPlant, context: Context) -> RigidTransform:

@@ -4,9 +4,11 @@ Every model is reached as ``package://mobile_osf/<file>``; call :func:`configure
 on a Parser before loading any of them.
 """
 
-from dataclasses import dataclass
+import functools
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 
+import yaml
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -226,5 +228,127 @@ PANDA_RIDGEBACK = RobotDescription(
 """A Franka Panda-class 7-DOF arm on a Ridgeback-class holonomic base (models/panda.sdf,
 models/ridgeback.sdf): q = [x, y, theta, q1..q7]. No joint friction table."""
 
-ROBOTS = {robot.name: robot for robot in (PUMA_XR4000, PANDA_RIDGEBACK)}
+PUMA_RAIL = RobotDescription(
+    name="puma_rail",
+    parts=(
+        # The rail beside the canopy, at the XR4000's default y: the PUMA on its carriage
+        # stands as on the XR4000 at (x, -0.72, pi/2) (models/linear_rail.sdf).
+        Part(
+            name="base",
+            file="linear_rail.sdf",
+            weld_to="world",
+            weld_frame="rail",
+            weld_xyz_rpy=(0.0, -0.72, 0.0, 0.0, 0.0, 0.0),
+        ),
+        Part(name="arm", file="puma560.sdf", weld_to="base:deck", weld_frame="base_link"),
+    ),
+    flange="arm:link6",
+    velocity_joints=("x",),
+    torque_joints=tuple(f"joint{i}" for i in range(1, 7)),
+    base_body="base:carriage",
+    facing_joint="joint1",
+    friction="puma560",
+)
+"""The PUMA 560 on a 1-DOF velocity-controlled linear rail along world x (a polishing
+cell's "7th axis", models/linear_rail.sdf) beside the canopy: q = [x, q1..q6]."""
+
+ROBOTS = {robot.name: robot for robot in (PUMA_XR4000, PANDA_RIDGEBACK, PUMA_RAIL)}
 """The robots of this package, by name."""
+
+
+_PART_KEYS = tuple(f.name for f in fields(Part))
+_ROBOT_KEYS = tuple(f.name for f in fields(RobotDescription))
+
+
+def load_robot(path: str | Path) -> RobotDescription:
+    """A RobotDescription from a YAML file with :class:`RobotDescription`'s fields (``parts``
+    a list of mappings with :class:`Part`'s). A part's or the tool's relative ``file`` is
+    taken from the YAML's folder (unless it names a file of this package). Raises ValueError
+    naming the bad field."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise ValueError(
+            f"robot file {str(path)!r}: cannot read it ({e.__class__.__name__})"
+        ) from None
+    if not isinstance(raw, dict):
+        raise ValueError(f"robot file {str(path)!r} must be a mapping of RobotDescription's fields")
+
+    def where(name: str) -> str:
+        return f"robot file {str(path)!r}: {name}"
+
+    def strings(name: str, value: object) -> tuple[str, ...]:
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ValueError(f"{where(name)} must be a list of joint names")
+        return tuple(value)
+
+    def local(file: str) -> str:
+        if file.startswith("package://") or (MODELS_DIR / file).is_file():
+            return file
+        candidate = Path(file)
+        return str(candidate if candidate.is_absolute() else (path.parent / candidate))
+
+    unknown = sorted(set(raw) - set(_ROBOT_KEYS))
+    if unknown:
+        raise ValueError(f"{where(unknown[0])} is not a field (fields: {', '.join(_ROBOT_KEYS)})")
+    required = [f.name for f in fields(RobotDescription) if f.default is MISSING]
+    missing = [name for name in required if name not in raw]
+    if missing:
+        raise ValueError(f"{where(missing[0])} is missing")
+    for name in ("name", "flange", "base_body", "facing_joint", "friction", "tool"):
+        if name in raw and not isinstance(raw[name], str):
+            raise ValueError(f"{where(name)} must be text, got {raw[name]!r}")
+    if not isinstance(raw["parts"], list) or not raw["parts"]:
+        raise ValueError(f"{where('parts')} must be a non-empty list of parts")
+    parts = []
+    for i, item in enumerate(raw["parts"]):
+        name = f"parts[{i}]"
+        if not isinstance(item, dict):
+            raise ValueError(f"{where(name)} must be a mapping of {', '.join(_PART_KEYS)}")
+        bad = sorted(set(item) - set(_PART_KEYS))
+        if bad:
+            raise ValueError(f"{where(name + '.' + bad[0])} is not a field of a part")
+        for key in ("name", "file"):
+            if not isinstance(item.get(key), str):
+                raise ValueError(f"{where(name + '.' + key)} must be text")
+        pose = item.get("weld_xyz_rpy", [0.0] * 6)
+        if not (
+            isinstance(pose, list)
+            and len(pose) == 6
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pose)
+        ):
+            raise ValueError(f"{where(name + '.weld_xyz_rpy')} must be 6 numbers")
+        parts.append(
+            Part(
+                name=item["name"],
+                file=local(item["file"]),
+                weld_to=str(item.get("weld_to", "")),
+                weld_frame=str(item.get("weld_frame", "")),
+                weld_xyz_rpy=tuple(float(v) for v in pose),
+            )
+        )
+    values = {key: raw[key] for key in raw if key != "parts"}
+    values["velocity_joints"] = strings("velocity_joints", raw["velocity_joints"])
+    values["torque_joints"] = strings("torque_joints", raw["torque_joints"])
+    if "tool" in values:
+        values["tool"] = local(values["tool"])
+    return RobotDescription(parts=tuple(parts), **values)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_robot_cached(path: str) -> RobotDescription:
+    # A run asks for its robot many times; the file is read once per process.
+    return load_robot(path)
+
+
+def robot_description(robot: str) -> RobotDescription:
+    """A built-in robot by name (:data:`ROBOTS`), or a robot YAML file (a name ending in
+    .yaml or .yml: :func:`load_robot`)."""
+    if robot in ROBOTS:
+        return ROBOTS[robot]
+    if robot.endswith((".yaml", ".yml")):
+        return _load_robot_cached(str(Path(robot).resolve()))
+    raise ValueError(
+        f"robot must be one of {', '.join(ROBOTS)} or a robot YAML file (.yaml), got {robot!r}"
+    )

@@ -28,8 +28,12 @@ SCENARIOS = (
     "force_moving",
     "polish_stationary",
     "polish_moving",
-    # Ours, not the paper's, listed after them.
+    # Ours, not the paper's, listed after them: the sweep, the other robots, the canopy.
     "polish_sweep",
+    "free_motion_panda",
+    "polish_moving_panda",
+    "polish_sweep_panda",
+    "polish_sweep_rail",
     "polish_canopy",
 )
 SUBSYSTEMS = (
@@ -73,14 +77,14 @@ def test_no_subcommand_is_a_usage_error():
 
 
 def test_list_names_every_scenario():
-    """``list`` prints the six paper experiments, then ours (polish_sweep and
-    polish_canopy, described as ours), one line each, with a description."""
+    """``list`` prints the six paper experiments, then ours (polish_sweep, the other robots'
+    and polish_canopy, described as ours), one line each, with a description."""
     result = cli("list")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == list(SCENARIOS)
     assert all(len(line.split()) > 3 for line in lines)
-    assert all("ours, not the paper's" in line for line in lines[-2:])
+    assert all("ours, not the paper's" in line for line in lines[6:])
 
 
 def test_settings_lists_every_field_with_its_default_and_range():

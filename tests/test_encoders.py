@@ -67,7 +67,7 @@ def test_ports_period_and_no_direct_feedthrough() -> None:
         ("velocity_cutoff_hz", 0.0, r" must be in \(0, 1e5\] Hz, got 0.0"),
         ("velocity_cutoff_hz", 500.0, r" must be in \(0, 500\) Hz"),
         ("velocity_cutoff_hz", True, r" must be a number in \(0, 1e5\] Hz, got True"),
-        ("counts_per_degree", [100.0] * 5, r" must be 6 numbers, each in \(0, 1e12\]"),
+        ("counts_per_degree", [100.0] * 65, r" must be a list of at most 64 numbers"),
         ("counts_per_degree", [100.0] * 5 + [-1.0], r"\[5\] must be in \(0, 1e12\]"),
         ("counts_per_degree", [100.0] * 5 + [math.inf], r"\[5\] must be in \(0, 1e12\]"),
         ("counts_per_degree", ["a"] * 6, r"\[0\] must be a number in \(0, 1e12\]"),
@@ -228,3 +228,18 @@ def test_tracks_the_plants_arm_state_without_a_priming_jump() -> None:
     v_true = plant.GetVelocities(plant_context, robot.arm)[0]
     # Lag of ~tau on a slowly decaying speed, plus the quantization bound (0.022 rad/s).
     assert abs(v_estimates[-1] - v_true) < 0.05
+
+
+def test_a_scenario_needs_one_encoder_per_torque_joint() -> None:
+    """The encoders' count is the robot's torque joints' (the PUMA's 6): a scenario with 5
+    names the field, the count and the robot."""
+    from mobile_osf.diagrams.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(
+        ScenarioError,
+        match=r"^encoders.counts_per_degree must be 6 numbers, one per torque-controlled "
+        r"joint of robot puma_xr4000, got 5",
+    ):
+        load_scenario(
+            data="encoders: {enabled: true, counts_per_degree: [100, 100, 100, 100, 100]}"
+        )

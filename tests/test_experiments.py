@@ -12,13 +12,14 @@ from importlib import metadata
 
 import numpy as np
 import pytest
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 
+from mobile_osf import models
 from mobile_osf.diagrams.ablation import REMOVED, VARIANTS
 from mobile_osf.diagrams.experiment import LOGGED, make_experiment
 from mobile_osf.diagrams.report import ablation_findings, experiment_checks, write_report
 from mobile_osf.diagrams.run import batch_scenario_names, build_scenario, run, scenario_names
-from mobile_osf.diagrams.scenario import Scenario
-from mobile_osf.diagrams.station import make_controller_plant
 
 PAPERS = (
     "free_motion_low",
@@ -29,7 +30,13 @@ PAPERS = (
     "polish_moving",
 )
 # Ours, not the paper's: listed after the paper's six.
-OURS = ("polish_sweep",)
+OURS = (
+    "polish_sweep",
+    "free_motion_panda",
+    "polish_moving_panda",
+    "polish_sweep_panda",
+    "polish_sweep_rail",
+)
 SCENARIOS = PAPERS + OURS
 # Ours and long (tests/test_path_trajectory.py runs a few seconds of it): not in reproduce.
 LONG = ("polish_canopy",)
@@ -59,13 +66,19 @@ FORCE_KEYS = ("force_error_max_N", "force_error_rms_N", "force_error_p95_N")
 SETTLE = "metrics.settle_s=0.25"
 
 
-def arm_effort_limits() -> np.ndarray:
-    model = make_controller_plant(Scenario())
-    plant = model.plant
+# The arm's model instance of each robot (its SDF's model name), read independently of the
+# controller's ControllerPlant.
+ARM_MODEL = {"puma_xr4000": "puma560", "panda_ridgeback": "panda", "puma_rail": "puma560"}
+
+
+def arm_effort_limits(robot: str = "puma_xr4000") -> np.ndarray:
+    plant = MultibodyPlant(time_step=0.0)
+    models.add_robot(plant, Parser(plant), models.ROBOTS[robot])
+    plant.Finalize()
     return np.array(
         [
             plant.get_joint_actuator(i).effort_limit()
-            for i in plant.GetJointActuatorIndices(plant.GetModelInstanceByName("puma560"))
+            for i in plant.GetJointActuatorIndices(plant.GetModelInstanceByName(ARM_MODEL[robot]))
         ]
     )
 
@@ -165,12 +178,13 @@ def test_experiment_runs_briefly_and_reports(name, tmp_path):
 
     # The applied torque is clipped at the limits; the metric is the command before the clip,
     # and the scenarios never ask for more than a limit.
-    limits = arm_effort_limits()
-    assert len(m["torque_peak_fraction"]) == 6
+    limits = arm_effort_limits(result.scenario.robot)
+    assert len(m["torque_peak_fraction"]) == len(limits)
     assert all(0.0 <= f <= 1.0 for f in m["torque_peak_fraction"])
     tau = result.log["arm_torque"]
     assert np.all(np.abs(tau) <= limits[:, None] * (1 + 1e-9))
-    commanded = result.log["full_torque"][3:]
+    base = len(models.robot_description(result.scenario.robot).velocity_joints)
+    commanded = result.log["full_torque"][base:]  # the base's joints first in q
     np.testing.assert_allclose(np.abs(commanded).max(axis=1) / limits, m["torque_peak_fraction"])
     assert m["torque_saturated_fraction_of_ticks"] == 0.0
 
@@ -239,6 +253,25 @@ def passing_metrics() -> dict[str, dict]:
             **contact,
             "force_error_max_N": 1.9,
             "motion_error_max_m": 0.01,
+        },
+        "free_motion_panda": {**common, "position_error_max_m": [0.007, 0.004, 0.0001]},
+        "polish_moving_panda": {
+            **common,
+            **contact,
+            "force_error_max_N": 1.1,
+            "motion_error_max_m": 0.001,
+        },
+        "polish_sweep_panda": {
+            **common,
+            **contact,
+            "force_error_max_N": 0.8,
+            "motion_error_max_m": 0.002,
+        },
+        "polish_sweep_rail": {
+            **common,
+            **contact,
+            "force_error_max_N": 1.9,
+            "motion_error_max_m": 0.002,
         },
     }
 

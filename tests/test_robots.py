@@ -9,7 +9,9 @@ null space. The compiled kernel equals the numpy reference on each robot. The jo
 bad inputs are one-line errors.
 """
 
+import dataclasses
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +40,9 @@ from mobile_osf.controllers.osf_torque_controller import (
     OsfTorqueController,
     diagnostic_names,
 )
+from mobile_osf.diagrams.experiment import make_experiment
+from mobile_osf.diagrams.run import build_scenario
+from mobile_osf.diagrams.scenario import ScenarioError, load_scenario
 from mobile_osf.diagrams.station import controller_plant_of
 
 TOL = 1e-10
@@ -505,3 +510,76 @@ def test_a_robot_description_welds_what_it_names():
     flange = models.RobotDescription(**{**models.PUMA_XR4000.__dict__, "flange": "arm:link9"})
     with pytest.raises(ValueError, match="flange: part 'arm' has no frame 'link9'"):
         models.add_robot(plant, Parser(plant), flange)
+
+
+# --- Robot YAML files (README, "Bringing your own robot") ---------------------------------
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _readme_robot_yaml() -> str:
+    text = README.read_text()
+    block = text.split("<!-- robot-yaml -->", 1)[1].split("<!-- /robot-yaml -->", 1)[0]
+    return block.split("```yaml", 1)[1].split("```", 1)[0]
+
+
+def test_the_readmes_robot_yaml_is_the_built_in_rail_robot(tmp_path):
+    """The README's example loads and is puma_rail field for field (but its name), and a
+    scenario naming the file builds the station and both controllers for q = [x, q1..q6]."""
+    path = tmp_path / "my_rail_puma.yaml"
+    path.write_text(_readme_robot_yaml())
+    robot = models.load_robot(path)
+    assert robot.name == "my_rail_puma"
+    assert dataclasses.replace(robot, name="puma_rail") == models.PUMA_RAIL
+    scenario = build_scenario("polish_sweep_rail", overrides=[f"robot={path}"])
+    experiment = make_experiment(scenario)
+    torque = experiment.diagram.GetSubsystemByName("osf_torque_controller")
+    velocity = experiment.diagram.GetSubsystemByName("null_space_velocity_controller")
+    assert torque.GetInputPort("state").size() == 14
+    assert velocity.GetOutputPort("base_velocity").size() == 1
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (("parts:", "parts: []\nold_parts:"), "old_parts is not a field"),
+        (("name: my_rail_puma", "nam: my_rail_puma"), "nam is not a field"),
+        (("weld_frame: rail,", "weld_frame: rail, weld: 1,"), r"parts\[0\].weld is not a field"),
+        (('flange: "arm:link6"\n', ""), "flange is missing"),
+        (("velocity_joints: [x]", "velocity_joints: x"), "velocity_joints must be a list"),
+        (("[0.0, -0.72, 0.0, 0.0, 0.0, 0.0]", "[0.0, -0.72]"), "weld_xyz_rpy must be 6 numbers"),
+    ],
+)
+def test_a_bad_robot_file_is_a_one_line_error_naming_the_field(tmp_path, change, message):
+    path = tmp_path / "robot.yaml"
+    good = _readme_robot_yaml()
+    assert change[0] in good
+    path.write_text(good.replace(*change))
+    with pytest.raises(ValueError, match=message) as error:
+        models.load_robot(path)
+    assert "\n" not in str(error.value) and "robot.yaml" in str(error.value)
+
+
+def test_a_robot_file_that_is_not_a_mapping_is_refused(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text("- 1\n")
+    with pytest.raises(ValueError, match="must be a mapping"):
+        models.load_robot(path)
+
+
+def test_a_scenario_names_an_unknown_robot_in_one_line():
+    with pytest.raises(ScenarioError, match="robot must be one of puma_xr4000, panda_ridgeback"):
+        load_scenario(data="robot: kuka\n")
+
+
+def test_a_joint_vector_of_the_wrong_robot_names_the_robots_joints():
+    """The PUMA's 9-joint q0 on the Panda (10 joints) names q0, the count and the joints."""
+    with pytest.raises(ScenarioError, match=r"^q0 must be 10 numbers, one per joint of robot "
+                       "panda_ridgeback's 10 joints"):  # fmt: skip
+        load_scenario(data="robot: panda_ridgeback\n")
+
+
+def test_a_rail_refuses_the_planar_bases_hardware_by_name():
+    with pytest.raises(ScenarioError, match=r"^odometry.enabled needs a planar base \(x, y, "
+                       r"theta\); robot puma_rail's base has x"):  # fmt: skip
+        build_scenario("polish_sweep_rail", overrides=["odometry.enabled=true"])

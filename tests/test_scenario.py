@@ -13,6 +13,7 @@ from mobile_osf.diagrams.scenario import (
     ControllerModelConfig,
     Scenario,
     ScenarioError,
+    initial_velocities,
     load_scenario,
     validate_scenario,
 )
@@ -33,7 +34,8 @@ def test_defaults_validate():
     assert scenario.plant.contact_model == "hydroelastic_with_fallback"
     assert scenario.scene == "canopy"
     assert len(scenario.q0) == NUM_JOINTS
-    assert len(scenario.v0) == NUM_JOINTS
+    assert scenario.v0 == []  # at rest (initial_velocities: one zero per joint)
+    assert initial_velocities(scenario) == [0.0] * NUM_JOINTS
     assert scenario.controller_model.base_inertia == "diagonal"
     assert scenario.controller_model.base_mass_scale == 1.0
 
