@@ -104,7 +104,7 @@ class Range:
                 format_number(c) if is_real(c) else str(c) for c in self.choices
             )
         if self.low is None:
-            return "any text"
+            return self.unit or "any text"  # a text field's unit describes its values
         text = (
             f"{'(' if self.low_open else '['}{format_number(self.low)}, "
             f"{format_number(self.high)}{')' if self.high_open else ']'}"
@@ -164,9 +164,10 @@ def rng(
     return dataclasses.field(default=default, metadata=metadata)
 
 
-def text(default: str) -> Any:
-    """A string field that takes any text (a name)."""
-    return rng(default)
+def text(default: str, valid: str = "") -> Any:
+    """A string field that takes any text (a name); ``valid`` says what it may be (shown
+    by ``mobile-osf settings``; the field's own check enforces it)."""
+    return rng(default, unit=valid) if valid else rng(default)
 
 
 def struct(default_factory: Callable[[], object], **ranges: Range) -> Any:

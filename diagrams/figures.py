@@ -107,14 +107,15 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     base_speed = np.linalg.norm(logs["state"][translational], axis=0)
     ax.plot(t, base_speed, label="base speed")
     ax.set(xlabel="time (s)", ylabel="speed (m/s)", title="Base motion")
-    yaw = ax.twinx()
-    if "theta" in joints:
+    handles = ax.get_legend_handles_labels()
+    if "theta" in joints:  # a base that turns (a rail does not)
+        yaw = ax.twinx()
         yaw.plot(t, np.abs(logs["state"][n + joints.index("theta")]), color="C1", lw=0.8,
                  label="|yaw rate|")  # fmt: skip
-    yaw.set_ylabel("yaw rate (rad/s)")
-    handles = ax.get_legend_handles_labels()
-    more = yaw.get_legend_handles_labels()
-    ax.legend(handles[0] + more[0], handles[1] + more[1], loc="upper right", fontsize=8)
+        yaw.set_ylabel("yaw rate (rad/s)")
+        more = yaw.get_legend_handles_labels()
+        handles = (handles[0] + more[0], handles[1] + more[1])
+    ax.legend(*handles, loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
 
     if has_force:

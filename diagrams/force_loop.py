@@ -693,7 +693,7 @@ def encoder_noise_along_axis(scenario, q: FloatArray) -> float:
     )  # fmt: skip
     R = plant.CalcRelativeTransform(ctx, plant.world_frame(), model.tool_tip).rotation().matrix()
     axis = scenario.task.wrench_axis_F - 3
-    row = (R.T @ J[3:, 3:9])[axis]
+    row = (R.T @ J[3:, model.torque_indices])[axis]
     delta = resolution_rad(scenario.encoders)
     return float(np.sqrt(np.sum((row * delta) ** 2) / 12.0))
 

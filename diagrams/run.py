@@ -1,5 +1,6 @@
 """``run``: one experiment end to end, its logs, metrics, figure, graph and replay."""
 
+import dataclasses
 import json
 import math
 import os
@@ -516,7 +517,8 @@ def compute_metrics(
     )
     # What the controller asked for, before the clip at the effort limits: the applied torque
     # is clipped by construction, so only the command can show a limit being exceeded.
-    torque_peak = np.abs(logs["full_torque"][len(robot.velocity_joints) :]).max(axis=1) / limits
+    arm = [experiment.plant.GetJointByName(j).velocity_start() for j in robot.torque_joints]
+    torque_peak = np.abs(logs["full_torque"][arm]).max(axis=1) / limits
     # How fast the applied torque changes, per joint: the largest step between two samples
     # (one torque tick) divided by the tick in ms, from the first tick on (the jump from
     # the held start torque to the first command included).
@@ -589,6 +591,9 @@ def compute_metrics(
         "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
         "wall_s": wall_s,
         "settings": settings,
+        # The robot as loaded (a robot YAML's files resolved), so that a result names what
+        # ran even when the YAML it came from changes or moves.
+        "robot_description": dataclasses.asdict(robot),
         "environment": versions(),
     }
 

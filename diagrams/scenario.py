@@ -21,7 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from mobile_osf.controllers.base_velocity_servo import BaseServoConfig
+from mobile_osf.controllers.base_velocity_servo import BaseServoConfig, base_axes
 from mobile_osf.controllers.checks import (
     Config,
     Leaf,
@@ -53,6 +53,7 @@ from mobile_osf.diagrams.yaml_input import (
     yaml_problem,
 )
 from mobile_osf.models import SCENES, RobotDescription, robot_description
+from mobile_osf.models import check_robot as check_robot_description
 
 
 class ScenarioError(ValueError):
@@ -217,7 +218,9 @@ class Scenario(Config):
     # linear rail, q = [x, q1..q6]); or a robot YAML file (a path ending in .yaml: README,
     # "Bringing your own robot"). Every joint vector below (q0, v0, posture.q_d) has the
     # robot's joints, in its order.
-    robot: str = text("puma_xr4000")
+    robot: str = text(
+        "puma_xr4000", "one of puma_xr4000, panda_ridgeback, puma_rail, or a robot .yaml file"
+    )
     # MultibodyPlant settings (ranges: PLANT_RANGES); time_step in (0, 1e-3] s, a discrete
     # approximation that honours PD actuators (lagged, sap or similar).
     plant: MultibodyPlantConfig = struct(_default_plant_config, **PLANT_RANGES)
@@ -360,6 +363,14 @@ def check_robot(self: Scenario) -> None:
         robot = robot_description(self.robot)
     except ValueError as e:
         raise ValueError(str(e) if str(e).startswith("robot") else f"robot: {e}") from None
+    # The description itself first (its files, welds, split, facing joint, base body), then
+    # the station's shape: the base's joints some of x, y, theta in that order.
+    where = f"robot {self.robot!r}" if self.robot == robot.name else f"robot file {self.robot!r}"
+    try:
+        check_robot_description(robot)
+        base_axes(robot.velocity_joints)
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
     n = len(robot.velocity_joints) + len(robot.torque_joints)
     na = len(robot.torque_joints)
     joints = f"robot {robot.name}'s {n} joints ({_joint_list(robot)})"

@@ -339,8 +339,10 @@ polish_moving_panda:
     ki_force: 3.0
     kv_force: 60.0
   task:
-    p0_W: [0.0, -0.15, 0.845]
-    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    # 1 cm above the flank along its normal (22 deg from vertical at y = -0.15: the
+    # ellipsoid's gradient), the pad parallel to it, so it lands flat, not on its rim.
+    p0_W: [0.0, -0.1538, 0.8301]
+    rpy0_W: [3.526, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [0, 0, 1, 1, 1, 0]
     position_mask_W: [1, 1, 0]
@@ -379,8 +381,10 @@ polish_sweep_panda:
     ki_force: 3.0
     kv_force: 60.0
   task:
-    p0_W: [0.0, -0.15, 0.845]
-    rpy0_W: [3.141592653589793, 0.0, 0.0]
+    # 1 cm above the flank along its normal (22 deg from vertical at y = -0.15: the
+    # ellipsoid's gradient), the pad parallel to it, so it lands flat, not on its rim.
+    p0_W: [0.0, -0.1538, 0.8301]
+    rpy0_W: [3.526, 0.0, 0.0]
     task_frame_is_tool: true
     motion_mask_F: [0, 0, 1, 1, 1, 0]
     position_mask_W: [1, 1, 0]

@@ -17,6 +17,7 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import (
+    JointIndex,
     PdControllerGains,
     RigidBody,
     RotationalInertia,
@@ -66,9 +67,14 @@ def check_station_robot(
     order = [plant.GetJointByName(name).velocity_start() for name in robot.velocity_joints]
     order += [plant.GetJointByName(name).velocity_start() for name in robot.torque_joints]
     if order != list(range(plant.num_velocities())):
+        q = sorted(
+            (plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())),
+            key=lambda joint: joint.velocity_start(),
+        )
+        in_q = [joint.name() for joint in q if joint.num_velocities() > 0]
         raise ValueError(
             f"robot {robot.name}: the station needs q = [velocity_joints, torque_joints] in "
-            "that order"
+            f"that order; the plant's q is [{', '.join(in_q)}]"
         )
     actuated = [
         plant.get_joint_actuator(i).joint().name()

@@ -152,6 +152,27 @@ def _split_ref(ref: str, what: str) -> tuple[str, str]:
     return part, name
 
 
+def _frame_names(plant: MultibodyPlant, instance: ModelInstanceIndex) -> list[str]:
+    return [
+        plant.get_frame(i).name()
+        for i in plant.GetFrameIndices(instance)
+        if not plant.get_frame(i).name().startswith("__")
+    ]
+
+
+def _add_models(parser: Parser, file: str, what: str):
+    """Parser.AddModels for a part's file; a file that cannot be found or parsed is a
+    one-line error naming the field."""
+    source = _model_url(file)
+    if "file_name" in source and not Path(source["file_name"]).is_file():
+        raise ValueError(f"{what}: no file {file!r}")
+    try:
+        return parser.AddModels(**source)
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"{what}: cannot load {file!r} ({first})") from None
+
+
 def add_robot(plant: MultibodyPlant, parser: Parser, robot: RobotDescription) -> RobotInstances:
     """Adds ``robot``'s parts and its tool to ``plant`` (before Finalize), welded as its
     description says, the tool through the weld joint ``ft_sensor``."""
@@ -165,20 +186,25 @@ def add_robot(plant: MultibodyPlant, parser: Parser, robot: RobotDescription) ->
         if part not in parts:
             raise ValueError(f"{what}: no part {part!r} before it (parts: {', '.join(parts)})")
         if not plant.HasFrameNamed(name, parts[part]):
-            raise ValueError(f"{what}: part {part!r} has no frame {name!r}")
+            raise ValueError(
+                f"{what}: part {part!r} has no frame {name!r} (its frames: "
+                f"{', '.join(_frame_names(plant, parts[part]))})"
+            )
         return plant.GetFrameByName(name, parts[part])
 
     for part in robot.parts:
         if part.name in parts:
             raise ValueError(f"parts: the name {part.name!r} is used twice")
-        instances = parser.AddModels(**_model_url(part.file))
+        instances = _add_models(parser, part.file, f"parts.{part.name}.file")
         if len(instances) != 1:
             raise ValueError(f"parts.{part.name}: {part.file} holds {len(instances)} models, not 1")
         parts[part.name] = instances[0]
         if part.weld_to:
             if not plant.HasFrameNamed(part.weld_frame, instances[0]):
                 raise ValueError(
-                    f"parts.{part.name}.weld_frame: {part.file} has no frame {part.weld_frame!r}"
+                    f"parts.{part.name}.weld_frame: {part.file} has no frame "
+                    f"{part.weld_frame!r} (its frames: "
+                    f"{', '.join(_frame_names(plant, instances[0]))})"
                 )
             x, y, z, roll, pitch, yaw = (float(v) for v in part.weld_xyz_rpy)
             plant.WeldFrames(
@@ -186,7 +212,7 @@ def add_robot(plant: MultibodyPlant, parser: Parser, robot: RobotDescription) ->
                 plant.GetFrameByName(part.weld_frame, instances[0]),
                 RigidTransform(RollPitchYaw(roll, pitch, yaw), [x, y, z]),
             )
-    (tool,) = parser.AddModels(**_model_url(robot.tool))
+    (tool,) = _add_models(parser, robot.tool, "tool")
     plant.AddJoint(
         WeldJoint(
             name="ft_sensor",
@@ -284,10 +310,14 @@ def load_robot(path: str | Path) -> RobotDescription:
         return tuple(value)
 
     def local(file: str) -> str:
-        if file.startswith("package://") or (MODELS_DIR / file).is_file():
-            return file
+        # A file beside the YAML wins over this package's file of the same name.
         candidate = Path(file)
-        return str(candidate if candidate.is_absolute() else (path.parent / candidate))
+        beside = candidate if candidate.is_absolute() else path.parent / candidate
+        if file.startswith("package://") or (
+            not beside.is_file() and (MODELS_DIR / file).is_file()
+        ):
+            return file
+        return str(beside)
 
     unknown = sorted(set(raw) - set(_ROBOT_KEYS))
     if unknown:
@@ -296,6 +326,8 @@ def load_robot(path: str | Path) -> RobotDescription:
     missing = [name for name in required if name not in raw]
     if missing:
         raise ValueError(f"{where(missing[0])} is missing")
+    if "friction" in raw and raw["friction"] in (None, "none"):
+        raw["friction"] = ""  # none
     for name in ("name", "flange", "base_body", "facing_joint", "friction", "tool"):
         if name in raw and not isinstance(raw[name], str):
             raise ValueError(f"{where(name)} must be text, got {raw[name]!r}")
@@ -334,6 +366,59 @@ def load_robot(path: str | Path) -> RobotDescription:
     if "tool" in values:
         values["tool"] = local(values["tool"])
     return RobotDescription(parts=tuple(parts), **values)
+
+
+def check_robot(robot: RobotDescription) -> None:
+    """Builds ``robot`` on a plant and checks what the package needs of it, each failure a
+    one-line ValueError naming the field: its files load and weld, a part named ``base``
+    (the velocity-controlled base) and one named ``arm`` (whose actuators take the arm
+    torque), the joint split (every moving joint in velocity_joints or torque_joints, once:
+    :class:`mobile_osf.controllers.controller_plant.ControllerPlant`), the facing joint a
+    torque joint, the base body a body of its part, the friction table a known one."""
+    _check_robot_cached(robot)
+
+
+@functools.lru_cache(maxsize=32)
+def _check_robot_cached(robot: RobotDescription) -> None:
+    from mobile_osf.controllers.controller_plant import ControllerPlant
+    from mobile_osf.controllers.friction import FRICTION_TABLES
+
+    names = [part.name for part in robot.parts]
+    for needed, role in (("base", "the velocity-controlled base"), ("arm", "the arm")):
+        if needed not in names:
+            raise ValueError(
+                f"parts: a robot needs a part named {needed!r} ({role}); its parts: "
+                f"{', '.join(names)}"
+            )
+    if robot.friction and robot.friction not in FRICTION_TABLES:
+        raise ValueError(
+            f"friction: {robot.friction!r} is not one of {', '.join(FRICTION_TABLES)} "
+            "(or empty: none)"
+        )
+    if robot.facing_joint not in robot.torque_joints:
+        raise ValueError(
+            f"facing_joint: {robot.facing_joint!r} is not one of the torque joints "
+            f"({', '.join(robot.torque_joints)})"
+        )
+    plant = MultibodyPlant(time_step=0.0)
+    instances = add_robot(plant, Parser(plant), robot)
+    part, body = _split_ref(robot.base_body, "base_body")
+    if part not in instances.parts:
+        raise ValueError(f"base_body: no part {part!r} (parts: {', '.join(names)})")
+    bodies = [plant.get_body(i).name() for i in plant.GetBodyIndices(instances.parts[part])]
+    if body not in bodies:
+        raise ValueError(
+            f"base_body: part {part!r} has no body {body!r} (its bodies: {', '.join(bodies)})"
+        )
+    plant.Finalize()
+    ControllerPlant(
+        plant,
+        plant.CreateDefaultContext(),
+        plant.GetFrameByName("tool_tip"),
+        velocity_joints=robot.velocity_joints,
+        torque_joints=robot.torque_joints,
+        friction=None,
+    )
 
 
 @functools.lru_cache(maxsize=32)

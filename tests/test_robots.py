@@ -95,8 +95,24 @@ def _robot_plant(robot: models.RobotDescription) -> ControllerPlant:
     return controller_plant_of(plant, plant.CreateDefaultContext(), robot)
 
 
+def _waist_torso_shuffled() -> ControllerPlant:
+    """The waist-torso robot with both joint lists out of q's order: the commands follow the
+    lists' order, not q's (base_velocity = [torso, theta, x, y], arm_torque = [joint3,
+    waist, ...])."""
+    robot = _waist_torso_robot()
+    return ControllerPlant(
+        plant=robot.plant,
+        context=robot.context,
+        tool_tip=robot.tool_tip,
+        velocity_joints=("torso", "theta", "x", "y"),
+        torque_joints=("joint3", "waist", "joint1", "joint2", "joint6", "joint5", "joint4"),
+        friction=None,
+    )
+
+
 ROBOTS = {name: (lambda r=robot: _robot_plant(r)) for name, robot in models.ROBOTS.items()}
 ROBOTS["waist_torso_test"] = _waist_torso_robot
+ROBOTS["waist_torso_shuffled"] = _waist_torso_shuffled
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
@@ -273,6 +289,35 @@ def test_null_space_torques_cause_no_task_acceleration(robot):
         ),  # fmt: skip
         atol=1e-12,
     )
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_posture_on_the_velocity_joints_does_not_reach_the_torques(robot, compiled):
+    """The velocity joints keep only their gravity in Gamma0: a posture pulling on them
+    (weights, targets, feed-forward) changes no torque at all, their joint damping (5 N m
+    s/rad here, on a moving state) none either; the same posture on the torque joints
+    does."""
+    rng = np.random.default_rng(21)
+    x = _regular_state(robot, rng)
+    n = robot.num_joints
+    _, _, _, _, _, X = _dynamics(robot, x)
+    base, arm = robot.velocity_indices, robot.torque_indices
+    k = np.zeros(n)
+    k[arm] = 1.0
+    q_d = x[:n] + rng.normal(0.0, 0.2, n)
+    v_d = rng.normal(0.0, 0.1, n)
+    dut = OsfTorqueController(robot, _gains(null_damping=5.0), compiled=compiled)
+    plain = _tick(dut, x, _hold(X, np.array([0.01, 0.0, 0.0])), _posture(robot, q_d, k, v_d))
+    k_base = k.copy()
+    k_base[base] = 3.0
+    pulled = _tick(dut, x, _hold(X, np.array([0.01, 0.0, 0.0])),
+                   _posture(robot, q_d, k_base, v_d))  # fmt: skip
+    np.testing.assert_array_equal(pulled["full_torque"], plain["full_torque"])
+    k_arm = k.copy()
+    k_arm[arm] = 3.0
+    arm_pulled = _tick(dut, x, _hold(X, np.array([0.01, 0.0, 0.0])),
+                       _posture(robot, q_d, k_arm, v_d))  # fmt: skip
+    assert np.abs(arm_pulled["arm_torque"] - plain["arm_torque"]).max() > 1e-3
 
 
 def test_the_locked_base_law_is_the_torque_joints_osf_alone(robot):
@@ -583,3 +628,62 @@ def test_a_rail_refuses_the_planar_bases_hardware_by_name():
     with pytest.raises(ScenarioError, match=r"^odometry.enabled needs a planar base \(x, y, "
                        r"theta\); robot puma_rail's base has x"):  # fmt: skip
         build_scenario("polish_sweep_rail", overrides=["odometry.enabled=true"])
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (("puma560.sdf", "puma650.sdf"), r"parts.arm.file: no file '.*puma650.sdf'"),
+        (
+            ('"base:carriage"', '"base:chassis"'),
+            "base_body: part 'base' has no body 'chassis' "
+            r"\(its bodies: rail, carriage\)",
+        ),  # fmt: skip
+        (("facing_joint: joint1", "facing_joint: joint0"), "facing_joint: 'joint0' is not one"),
+        (("name: arm", "name: puma"), "parts: a robot needs a part named 'arm'"),
+        (
+            ('weld_to: "base:deck"', 'weld_to: "base:top"'),
+            "parts.arm.weld_to: part 'base' has no frame 'top' \\(its frames: ",
+        ),  # fmt: skip
+        (("joint5, joint6]", "joint5]"), "joint 'joint6' is in neither"),
+        (("friction: puma560", "friction: abb"), "friction: 'abb' is not one of puma560"),
+    ],
+)
+def test_a_robot_that_does_not_build_is_a_one_line_error_naming_the_field(tmp_path, change,
+                                                                         message):  # fmt: skip
+    """check_robot builds the description: each mistake a user makes in it names its field
+    (the scenario prefixes the robot file)."""
+    path = tmp_path / "robot.yaml"
+    good = _readme_robot_yaml()
+    assert change[0] in good
+    path.write_text(good.replace(*change))
+    with pytest.raises(ValueError, match=message) as error:
+        models.check_robot(models.load_robot(path))
+    assert "\n" not in str(error.value)
+    with pytest.raises(ScenarioError, match=rf"^robot file '.*robot.yaml': {message}"):
+        build_scenario("polish_sweep_rail", overrides=[f"robot={path}"])
+
+
+def test_a_friction_of_none_in_yaml_means_no_table(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text(_readme_robot_yaml().replace("friction: puma560", "friction: null"))
+    assert models.load_robot(path).friction == ""
+
+
+@pytest.mark.parametrize("name", ["polish_moving_panda", "polish_sweep_rail"])
+def test_the_force_loops_encoder_noise_is_taken_over_the_robots_torque_joints(name):
+    """force_loop.encoder_noise_along_axis (the force-loop model's encoder term): the
+    quantisation of every torque joint through the tool-z row of J, on the 7-DOF arm and on
+    the rail (it used the PUMA's J[:, 3:9])."""
+    from mobile_osf.diagrams.encoders import resolution_rad
+    from mobile_osf.diagrams.force_loop import encoder_noise_along_axis
+    from mobile_osf.diagrams.station import make_controller_plant
+
+    scenario = build_scenario(name)
+    model = make_controller_plant(scenario)
+    q = np.array(scenario.q0)
+    noise = encoder_noise_along_axis(scenario, q)
+    _, J, _, _, _, X = _dynamics(model, np.concatenate([q, np.zeros(len(q))]))
+    row = (X.rotation().matrix().T @ J[3:, model.torque_indices])[2]
+    expected = np.sqrt(np.sum((row * resolution_rad(scenario.encoders)) ** 2) / 12.0)
+    assert noise == pytest.approx(expected, rel=1e-12) and 0.0 < noise < 1e-3
