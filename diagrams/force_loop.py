@@ -587,6 +587,23 @@ SURFACE_HEIGHT_M = {"table": 0.62, "canopy": 0.85}
 """World height of the surface under each scenario's nominal pad position: the table's top
 (table_scene.dmd.yaml: 0.62) and the canopy's crown (0.45 + the dome's 0.40 radius)."""
 
+CANOPY_CENTRE_M = np.array([0.0, 0.0, 0.45])
+CANOPY_RADII_M = np.array([1.0, 0.40, 0.40])
+"""The dome's ellipsoid (models/canopy.sdf, canopy_scene.dmd.yaml)."""
+
+
+def surface_point(scene: str, p0_W, z_W) -> FloatArray:
+    """Where the pad's axis from ``p0_W`` along ``z_W`` (the tool's +Z, into the surface)
+    meets the scene's surface: the table's top plane, or the canopy's ellipsoid (the crown
+    below a pad held level over it, a flank point below a pad tilted to its normal)."""
+    p0, z = np.asarray(p0_W, float), np.asarray(z_W, float)
+    if scene == "table":
+        return p0 + z * ((SURFACE_HEIGHT_M["table"] - p0[2]) / z[2])
+    # |(p0 + s z - c) / r| = 1: the nearer root in front of the pad.
+    d, e = (p0 - CANOPY_CENTRE_M) / CANOPY_RADII_M, z / CANOPY_RADII_M
+    a, b, c = e @ e, 2.0 * d @ e, d @ d - 1.0
+    return p0 + z * ((-b - np.sqrt(b * b - 4.0 * a * c)) / (2.0 * a))
+
 
 def _lambda_in_task_frame(scenario, q: FloatArray) -> FloatArray:
     """The controller's Lambda (6 x 6, [rot; trans]) at q, in the tool frame, for the law
@@ -605,8 +622,8 @@ def _lambda_in_task_frame(scenario, q: FloatArray) -> FloatArray:
         plant.world_frame(),
     )  # fmt: skip
     base_locked = not scenario.move_base and scenario.still_base_law == "arm"
-    j = slice(3, 9) if base_locked else slice(0, 9)
-    terms = osf.osf_terms(M[j, j], J[:, j], eig_floor=scenario.gains.eig_floor)
+    j = model.torque_indices if base_locked else np.arange(model.num_joints)
+    terms = osf.osf_terms(M[np.ix_(j, j)], J[:, j], eig_floor=scenario.gains.eig_floor)
     R = plant.CalcRelativeTransform(ctx, plant.world_frame(), model.tool_tip).rotation().matrix()
     R6 = np.zeros((6, 6))
     R6[:3, :3] = R
@@ -618,11 +635,14 @@ def contact_configuration(scenario) -> FloatArray:
     """q with the pad on the surface under the task's nominal pose (IK, base fixed)."""
     import copy
 
+    from pydrake.math import RollPitchYaw
+
     from mobile_osf.diagrams.experiment import resolve_initial_configuration
 
     s = copy.deepcopy(scenario)
     if s.scene in SURFACE_HEIGHT_M:
-        s.task.p0_W = [s.task.p0_W[0], s.task.p0_W[1], SURFACE_HEIGHT_M[s.scene]]
+        z_W = RollPitchYaw(s.task.rpy0_W).ToRotationMatrix().matrix()[:, 2]
+        s.task.p0_W = [float(v) for v in surface_point(s.scene, s.task.p0_W, z_W)]
     s.solve_q0 = True
     return np.asarray(resolve_initial_configuration(s).q0, float)
 

@@ -593,7 +593,7 @@ def compute_metrics(
         "settings": settings,
         # The robot as loaded (a robot YAML's files resolved), so that a result names what
         # ran even when the YAML it came from changes or moves.
-        "robot_description": dataclasses.asdict(robot),
+        "robot_description": json.loads(json.dumps(dataclasses.asdict(robot))),
         "environment": versions(),
     }
 

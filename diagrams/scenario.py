@@ -392,28 +392,38 @@ def check_robot(self: Scenario) -> None:
         # The XR4000's drive, odometry, the base-state predictor, the torque base and the
         # coverage path act on a planar base's x, y and theta.
         base = ", ".join(robot.velocity_joints)
-        for name, on in (
-            ("base_drive.enabled", self.base_drive.enabled),
-            ("odometry.enabled", self.odometry.enabled),
-            ("link.predict_base_state", self.link.enabled and self.link.predict_base_state),
-            ("base_actuator.mode torque", self.base_actuator.mode == "torque"),
-            ("path.enabled", self.path.enabled),
-        ):
-            if on:
-                raise ValueError(
-                    f"{name} needs a planar base (x, y, theta); robot {robot.name}'s base has "
-                    f"{base}: turn it off"
-                )
+        on = [
+            name
+            for name, enabled in (
+                ("base_drive.enabled", self.base_drive.enabled),
+                ("odometry.enabled", self.odometry.enabled),
+                ("link.predict_base_state", self.link.enabled and self.link.predict_base_state),
+                ("base_actuator.mode torque", self.base_actuator.mode == "torque"),
+                ("path.enabled", self.path.enabled),
+            )
+            if enabled
+        ]
+        if on:
+            raise ValueError(
+                f"{' and '.join(on)} need{'s' if len(on) == 1 else ''} a planar base (x, y, "
+                f"theta); robot {robot.name}'s base has {base}: turn "
+                f"{'it' if len(on) == 1 else 'them'} off"
+            )
     if not robot.friction:
-        for name, on in (
-            ("arm_friction.enabled", self.arm_friction.enabled),
-            ("friction_compensation.joint", self.friction_compensation.joint),
-        ):
-            if on:
-                raise ValueError(
-                    f"{name} needs the arm's joint friction table; robot {robot.name} has "
-                    "none: set it false"
-                )
+        on = [
+            name
+            for name, enabled in (
+                ("arm_friction.enabled", self.arm_friction.enabled),
+                ("friction_compensation.joint", self.friction_compensation.joint),
+            )
+            if enabled
+        ]
+        if on:
+            raise ValueError(
+                f"{' and '.join(on)} need{'s' if len(on) == 1 else ''} the arm's joint "
+                f"friction table; robot {robot.name} has none: set "
+                f"{'it' if len(on) == 1 else 'them'} false"
+            )
 
 
 def scenario_robot(scenario: Scenario) -> RobotDescription:

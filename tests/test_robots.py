@@ -310,8 +310,11 @@ def test_a_posture_on_the_velocity_joints_does_not_reach_the_torques(robot, comp
     plain = _tick(dut, x, _hold(X, np.array([0.01, 0.0, 0.0])), _posture(robot, q_d, k, v_d))
     k_base = k.copy()
     k_base[base] = 3.0
+    q_d_base, v_d_base = q_d.copy(), v_d.copy()
+    q_d_base[base] += 0.3
+    v_d_base[base] += 0.2  # the damping's reference on the velocity joints moves too
     pulled = _tick(dut, x, _hold(X, np.array([0.01, 0.0, 0.0])),
-                   _posture(robot, q_d, k_base, v_d))  # fmt: skip
+                   _posture(robot, q_d_base, k_base, v_d_base))  # fmt: skip
     np.testing.assert_array_equal(pulled["full_torque"], plain["full_torque"])
     k_arm = k.copy()
     k_arm[arm] = 3.0
@@ -441,6 +444,31 @@ def _tick_slices(n):
 
 def _names(robot):
     return diagnostic_names(robot.num_torque_joints)
+
+
+def test_a_split_listed_out_of_q_order_commands_in_the_lists_order():
+    """The shuffled waist-torso robot: the indices follow the names' order (not q's), and
+    arm_torque[i] is Gamma of torque_joints[i] clipped at that joint's own effort limit."""
+    robot = _waist_torso_shuffled()
+    plant = robot.plant
+    start = {n: plant.GetJointByName(n).velocity_start() for n in robot.torque_joints}
+    assert robot.torque_indices.tolist() == [start[n] for n in robot.torque_joints]
+    assert robot.velocity_indices.tolist() == [
+        plant.GetJointByName(n).velocity_start() for n in robot.velocity_joints
+    ]
+    assert robot.velocity_indices.tolist() == [4, 2, 0, 1]
+    limits = [plant.GetJointActuatorByName(n).effort_limit() for n in robot.torque_joints]
+    np.testing.assert_array_equal(robot.effort_limits, limits)
+    rng = np.random.default_rng(5)
+    x = _regular_state(robot, rng)
+    _, _, _, _, _, X = _dynamics(robot, x)
+    for compiled in (False, True):
+        out = _tick(OsfTorqueController(robot, _gains(), compiled=compiled), x,
+                    _hold(X, np.array([0.05, -0.05, 0.05])))  # fmt: skip
+        gamma = out["full_torque"][robot.torque_indices]
+        np.testing.assert_allclose(out["arm_torque"], np.clip(gamma, -robot.effort_limits,
+                                   robot.effort_limits), rtol=0, atol=1e-12)  # fmt: skip
+        assert len(set(np.round(np.abs(out["arm_torque"]), 6))) == len(limits)
 
 
 def test_the_test_robots_velocity_joints_are_not_first_in_q():
