@@ -159,7 +159,6 @@ def robot_offsets(n: int, na: int, nj: int) -> tuple[dict[str, int], int]:
 _NUM_JOINTS = P["num_joints"]
 _NUM_TORQUE = P["num_torque"]
 _NUM_LAW = P["num_law"]
-_BASE_LOCKED = P["base_locked"]
 _BASE_TORQUE = P["base_torque"]
 _BASE_NULL_RATE = P["base_null_rate"]
 _PERIOD = P["period_s"]
@@ -625,6 +624,17 @@ def _symmetric_eigh(A, w, V):
 
 
 @_jit
+def _indices(params, at_offset, count):
+    """The integer vector of ``count`` entries that ``params`` holds from the offset stored
+    at ``params[at_offset]`` (pack_params' index vectors; is_base's 0.0 / 1.0 too)."""
+    at = int(params[at_offset])
+    out = np.empty(count, dtype=np.int64)
+    for k in range(count):
+        out[k] = int(params[at + k])
+    return out
+
+
+@_jit
 def tick(
     x,
     wrench_W,
@@ -669,24 +679,11 @@ def tick(
     na = int(p[_NUM_TORQUE])
     nj = int(p[_NUM_LAW])
     # Which joints of q the law runs on (law), which take torque (arm), and back.
-    law = np.empty(nj, dtype=np.int64)
-    at = int(p[_AT_LAW_INDEX])
-    for k in range(nj):
-        law[k] = int(p[at + k])
-    arm = np.empty(na, dtype=np.int64)
-    arm_in_law = np.empty(na, dtype=np.int64)
-    at = int(p[_AT_ARM_INDEX])
-    at2 = int(p[_AT_ARM_IN_LAW])
-    for i in range(na):
-        arm[i] = int(p[at + i])
-        arm_in_law[i] = int(p[at2 + i])
-    law_row = np.empty(n, dtype=np.int64)
-    is_base = np.empty(n, dtype=np.bool_)
-    at = int(p[_AT_LAW_ROW])
-    at2 = int(p[_AT_IS_BASE])
-    for i in range(n):
-        law_row[i] = int(p[at + i])
-        is_base[i] = p[at2 + i] > 0.5
+    law = _indices(p, _AT_LAW_INDEX, nj)
+    arm = _indices(p, _AT_ARM_INDEX, na)
+    arm_in_law = _indices(p, _AT_ARM_IN_LAW, na)
+    law_row = _indices(p, _AT_LAW_ROW, n)
+    is_base = _indices(p, _AT_IS_BASE, n) > 0
     at_damping = int(p[_AT_DAMPING])
     at_effort = int(p[_AT_EFFORT])
     at_step = int(p[_AT_STEP])
@@ -1296,7 +1293,7 @@ def _recompile_if_stale() -> bool:
     if tuple(_frozen_layout()) == _LAYOUT:
         return False
     for function in (_frozen_layout, inputs_finite, _orientation_error, _cholesky_solve,
-                     _symmetric_eigh, tick):  # fmt: skip
+                     _symmetric_eigh, _indices, tick):  # fmt: skip
         if hasattr(function, "recompile"):
             function.recompile()
     return True

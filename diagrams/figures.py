@@ -9,6 +9,7 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mobile_osf.controllers.base_velocity_servo import base_axes  # noqa: E402
 from mobile_osf.controllers.layouts import TaskReference  # noqa: E402
 from mobile_osf.controllers.osf_torque_controller import DIAGNOSTICS  # noqa: E402
 from mobile_osf.diagrams.experiment import (  # noqa: E402
@@ -103,7 +104,7 @@ def plot_run(experiment: Experiment, logs: dict, metrics: dict, path: Path) -> N
     ax = axes[1, 1]
     n = logs["state"].shape[0] // 2
     joints = robot.velocity_joints
-    translational = [n + i for i, j in enumerate(joints) if j in ("x", "y")]
+    translational = [n + i for i in base_axes(joints)[0]]
     base_speed = np.linalg.norm(logs["state"][translational], axis=0)
     ax.plot(t, base_speed, label="base speed")
     ax.set(xlabel="time (s)", ylabel="speed (m/s)", title="Base motion")

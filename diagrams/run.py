@@ -19,6 +19,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, EventStatus
 
 from mobile_osf.controllers import osf_kernel
+from mobile_osf.controllers.base_velocity_servo import base_axes
 from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.controllers.layouts import TaskReference
 from mobile_osf.diagrams.environment import versions
@@ -392,7 +393,7 @@ def compute_metrics(
     controller = experiment.diagram.GetSubsystemByName("osf_torque_controller")
     ix = {name: i for i, name in enumerate(controller.diagnostic_names)}
     robot = scenario_robot(scenario)
-    n = len(robot.velocity_joints) + len(robot.torque_joints)
+    n = len(robot.joints)
     ref = logs["task_reference"]
     s = TaskReference.slices()
     task = scenario.task
@@ -530,7 +531,7 @@ def compute_metrics(
         else np.zeros(arm_torque.shape[0])
     )
     # The base's translational speed: of its x and y joints (a rail's x alone).
-    translational = [n + i for i, j in enumerate(robot.velocity_joints) if j in ("x", "y")]
+    translational = [n + i for i in base_axes(robot.velocity_joints)[0]]
     base_speed = np.linalg.norm(logs["state"][translational], axis=0)
     # How far along world x and y the pad travelled while in contact: the surface covered.
     contact_extent = None

@@ -352,7 +352,7 @@ class Scenario(Config):
 
 
 def _joint_list(robot: RobotDescription) -> str:
-    joints = robot.velocity_joints + robot.torque_joints
+    joints = robot.joints
     return ", ".join(joints) if len(joints) <= 4 else f"{joints[0]} ... {joints[-1]}"
 
 
@@ -371,7 +371,7 @@ def check_robot(self: Scenario) -> None:
         base_axes(robot.velocity_joints)
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
-    n = len(robot.velocity_joints) + len(robot.torque_joints)
+    n = len(robot.joints)
     na = len(robot.torque_joints)
     joints = f"robot {robot.name}'s {n} joints ({_joint_list(robot)})"
     vectors = [("q0", self.q0, False), ("v0", self.v0, True)]
@@ -436,7 +436,7 @@ def initial_velocities(scenario: Scenario) -> list[float]:
     if scenario.v0:
         return list(scenario.v0)
     robot = scenario_robot(scenario)
-    return [0.0] * (len(robot.velocity_joints) + len(robot.torque_joints))
+    return [0.0] * len(robot.joints)
 
 
 def scenario_path(scenario: Scenario):

@@ -118,6 +118,11 @@ class RobotDescription:
     friction: str = ""
     tool: str = "polishing_tool.sdf"
 
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Every moving joint, velocity- then torque-controlled (q's order on the station)."""
+        return self.velocity_joints + self.torque_joints
+
 
 @dataclass(frozen=True)
 class RobotInstances:
