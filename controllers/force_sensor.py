@@ -31,6 +31,7 @@ from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from mobile_osf.controllers import time_windows
 from mobile_osf.controllers.checks import Config, rng
+from mobile_osf.controllers.compiled import load_kernel
 from mobile_osf.controllers.counter_rng import CounterRng
 
 FloatArray = NDArray[np.float64]
@@ -171,10 +172,13 @@ class ForceSensor(LeafSystem):
     or :meth:`set_filter_state`. The noise of sample k depends only on ``seed``
     and k (a tick counter in the state), so runs are reproducible.
 
-    The sample (:meth:`_update`) runs on Python floats, bit-identical to the numpy
-    :meth:`_update_reference`: ~15 us standalone, against ~35 us for the numpy form (paper
-    hardware). The noise generator and its memo of draws are shared by every context of
-    one sensor (they hold no state of a run), so one sensor serves one thread at a time.
+    ``compiled`` (default :func:`~mobile_osf.controllers.compiled.compiled_default`): True
+    runs the sample's arithmetic, after its Drake calls, in one numba-compiled call
+    (:func:`~mobile_osf.controllers.tick_kernels.sensor_sample`); False runs the numpy
+    :meth:`_update_reference`, which the kernel matches (bit for bit but for the last bits
+    of the tip wrench's rotation; tests/test_force_sensor.py). The noise generator, its memo
+    of draws and the kernel's scratch are shared by every context of one sensor (they hold
+    no state of a run between samples), so one sensor serves one thread at a time.
 
     The tool mass and COM are the weld child body's, read from the finalized plant at
     construction: that body must be everything the sensor carries.
@@ -200,6 +204,7 @@ class ForceSensor(LeafSystem):
         dropouts: tuple[tuple[float, float], ...] = (),
         fault_axis: int = 5,
         fault_axis_in_tool_frame: bool = True,
+        compiled: bool | None = None,
     ) -> None:
         super().__init__()
         config.validate()
@@ -252,30 +257,15 @@ class ForceSensor(LeafSystem):
         self._count = np.where(resolution > 0, resolution, 1.0)
         self._count_mask = resolution > 0
         self._period_s = float(config.period_s)
-        # The hot path (:meth:`_update`) works on Python floats, element by element, in the
-        # same operations and order as the numpy expressions it replaces, so every output is
-        # bit-identical to them (tests/test_force_sensor.py checks it against
-        # :meth:`_update_reference`); only the 3x3 products stay numpy (BLAS may fuse their
-        # multiply-adds).
-        self._alpha_f = float(self._alpha)
-        self._bias_l = self._bias.tolist()
-        self._noise_std_l = self._noise_std.tolist()
-        self._counted = [(i, float(c)) for i, c in enumerate(resolution.tolist()) if c > 0]
-        self._p_SoScm_S_l = np.asarray(self._p_SoScm_S, dtype=np.float64).tolist()
-        self._p_SoTip_S_l = np.asarray(self._p_SoTip_S, dtype=np.float64).tolist()
         # R_WS = R_WB R_BS; R_BS is the identity for a URDF fixed joint (S is the tool's
         # body frame), and then R_WB is R_WS exactly.
+        self._R_BS = X_BS.rotation()
         self._R_BS_is_identity = bool(np.array_equal(X_BS.rotation().matrix(), np.eye(3)))
-        # With gravity along world z only, g_S[i] = R_WS[2, i] g_z exactly (the other two
-        # products are zeros, however the product is evaluated).
-        self._g_z_only = bool(self._g_W[0] == 0.0 and self._g_W[1] == 0.0)
-        self._g_z = float(self._g_W[2])
         # Draws as a fresh Philox(key=seed, counter=[0, tick, 0, 0]) per sample would give,
         # from one re-keyed generator (controllers/counter_rng.py).
         self._rng = CounterRng(self._seed)
         self._noise_block_start = -1
-        self._noise_block: list[list[float]] = []
-
+        self._noise_block = np.zeros((1, WRENCH_SIZE))
         self._reaction_forces_port = self.DeclareAbstractInputPort(
             name="reaction_forces", model_value=AbstractValue.Make([SpatialForce()])
         )
@@ -297,11 +287,34 @@ class ForceSensor(LeafSystem):
         self._wrench_tool_tip_port = self.DeclareStateOutputPort(
             name="wrench_tool_tip", state_index=self._tip_state
         )
+        self._kernel = load_kernel(compiled, "ForceSensor")
+        if self._kernel is not None:
+            self._params = self._kernel.sensor_params(
+                self._alpha,
+                self._mass,
+                self._g_W,
+                self._p_SoScm_S,
+                self._p_SoTip_S,
+                self._bias,
+                self._noise_std,
+                resolution,
+            )
+            # Overwritten whole by each sample, then copied to its discrete_state.
+            self._scratch = self.AllocateDiscreteVariables()
+            self._scratch_views = tuple(
+                self._scratch.get_mutable_value(index)
+                for index in (self._filter_state, self._sensor_state, self._tip_state)
+            )
 
     @property
     def low_pass_gain(self) -> float:
         """The filter gain a = 1 - exp(-2 pi cutoff_hz period_s)."""
         return self._alpha
+
+    @property
+    def compiled(self) -> bool:
+        """True if the sample runs through the compiled kernel, False for the numpy reference."""
+        return self._kernel is not None
 
     @property
     def tool_mass(self) -> float:
@@ -357,17 +370,18 @@ class ForceSensor(LeafSystem):
         consecutive samples never share a stream."""
         return self._rng.at(tick).standard_normal(WRENCH_SIZE)
 
-    def _standard_normals_list(self, tick: int) -> list[float]:
-        """:meth:`_standard_normals` as a list, from a memo of ``NOISE_BLOCK`` consecutive
-        ticks drawn together (a pure function of seed and tick, so one memo serves every
-        context; drawing them in one loop costs a fifth of drawing each inside a step)."""
+    def _noise_row(self, tick: int) -> tuple[FloatArray, int]:
+        """:meth:`_standard_normals` of sample ``tick`` as ``(block, row)``: row ``row`` of a
+        memo of ``NOISE_BLOCK`` consecutive ticks drawn together (a pure function of seed
+        and tick, so one memo serves every context; drawing them in one loop costs a fifth
+        of drawing each inside a step)."""
         start = tick - tick % NOISE_BLOCK
         if start != self._noise_block_start:
-            self._noise_block = [
-                self._standard_normals(k).tolist() for k in range(start, start + NOISE_BLOCK)
-            ]
+            self._noise_block = np.array(
+                [self._standard_normals(k) for k in range(start, start + NOISE_BLOCK)]
+            )
             self._noise_block_start = start
-        return self._noise_block[tick - start]
+        return self._noise_block, tick - start
 
     def _noise(self, tick: int) -> FloatArray:
         """The noise of sample ``tick`` from a freshly built generator (the reference
@@ -377,62 +391,21 @@ class ForceSensor(LeafSystem):
         return self._noise_std * rng.standard_normal(WRENCH_SIZE)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        # The same arithmetic as _update_reference, on Python floats (bit-identical).
-        *filtered, tick = context.get_discrete_state(self._filter_state).get_value().tolist()
-        reaction = self._reaction_forces_port.Eval(context)[self._joint_index]
-        alpha = self._alpha_f
-        # raw = -F_L6_Tool; filtered += alpha (raw - filtered).
-        filtered = [
-            f + alpha * (-r - f)
-            for f, r in zip(filtered, reaction.get_coeffs().tolist(), strict=True)
-        ]
-
-        reading = filtered
-        if self._counted:
-            # The sensor reports whole counts of its filtered reading (round half to even,
-            # as np.round; a non-finite value passes through as np.round lets it).
-            reading = list(filtered)
-            try:
-                for i, count in self._counted:
-                    reading[i] = round(filtered[i] / count) * count
-            except (ValueError, OverflowError):  # round() of a nan or an infinity
-                for i, count in self._counted:
-                    x = filtered[i] / count
-                    reading[i] = (round(x) if math.isfinite(x) else x) * count
-        X_WB = self._body_poses_port.Eval(context)[self._tool_index]
-        if self._R_BS_is_identity:
-            R_WS = X_WB.rotation().matrix()
-        else:
-            R_WS = X_WB.rotation().multiply(self._X_BS.rotation()).matrix()
-        mass = self._mass
-        if self._g_z_only:
-            g_z = self._g_z
-            r0, r1, r2 = R_WS[2].tolist()
-            f0, f1, f2 = mass * (r0 * g_z), mass * (r1 * g_z), mass * (r2 * g_z)
-        else:
-            g0, g1, g2 = (R_WS.T @ self._g_W).tolist()
-            f0, f1, f2 = mass * g0, mass * g1, mass * g2
-        c0, c1, c2 = self._p_SoScm_S_l
-        weight = (c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0, f0, f1, f2)
-        F_S = [(w - r) + b for w, r, b in zip(weight, reading, self._bias_l, strict=True)]
-        if self._noisy:
-            z = self._standard_normals_list(int(tick))
-            F_S = [F + s * n for F, s, n in zip(F_S, self._noise_std_l, z, strict=True)]
-        m0, m1, m2, g0, g1, g2 = F_S
-        t0, t1, t2 = self._p_SoTip_S_l
-        # Moment about the tip (shift_wrench), then both halves re-expressed in world
-        # (rotate_wrench), written straight into the tip state.
-        m_Tip = np.array(
-            [m0 - (t1 * g2 - t2 * g1), m1 - (t2 * g0 - t0 * g2), m2 - (t0 * g1 - t1 * g0)]
-        )
-        F_S = np.array(F_S)
-        F_Tip_W = discrete_state.get_mutable_vector(self._tip_state).get_mutable_value()
-        np.matmul(R_WS, m_Tip, out=F_Tip_W[:3])
-        np.matmul(R_WS, F_S[3:], out=F_Tip_W[3:])
-
-        filtered.append(tick + 1.0)
-        discrete_state.set_value(self._filter_state, np.array(filtered))
-        discrete_state.set_value(self._sensor_state, F_S)
+        # The Drake calls here, the sample's arithmetic in one compiled call
+        # (tick_kernels.sensor_sample computes what _update_reference does).
+        kernel = self._kernel
+        if kernel is None:
+            self._update_reference(context, discrete_state)
+            return
+        state = context.get_discrete_state(self._filter_state).get_value()
+        reaction = self._reaction_forces_port.Eval(context)[self._joint_index].get_coeffs()
+        rotation = self._body_poses_port.Eval(context)[self._tool_index].rotation()
+        if not self._R_BS_is_identity:
+            rotation = rotation.multiply(self._R_BS)
+        R_WS = rotation.matrix()
+        noise, row = self._noise_row(int(state[_TICK])) if self._noisy else (self._noise_block, 0)
+        kernel.sensor_sample(state, reaction, R_WS, self._params, noise, row, *self._scratch_views)
+        discrete_state.SetFrom(self._scratch)
         if self._faulty:
             self._apply_faults(context, discrete_state, R_WS)
 

@@ -13,6 +13,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from mobile_osf.controllers.checks import Config, rng
+from mobile_osf.controllers.compiled import load_kernel
 from mobile_osf.controllers.controller_plant import ControllerPlant
 from mobile_osf.controllers.layouts import (
     TaskReference,
@@ -180,6 +181,8 @@ class NullSpaceVelocityController(LeafSystem):
         self,
         controller_plant: ControllerPlant,
         config: VelocityControllerConfig | None = None,
+        *,
+        compiled: bool | None = None,
     ) -> None:
         super().__init__()
         self._config = (config if config is not None else VelocityControllerConfig()).validate()
@@ -226,6 +229,24 @@ class NullSpaceVelocityController(LeafSystem):
         self._diagnostics_port = self.DeclareStateOutputPort(
             name="diagnostics", state_index=self._diagnostics_index
         )
+        # The compiled law covers the path through osf_tick with the dynamically
+        # consistent inverse (every tick of a run but the first); the rest is numpy.
+        kernel = load_kernel(compiled, "NullSpaceVelocityController")
+        self._kernel = kernel
+        if kernel is not None:
+            self._params = kernel.velocity_params(
+                n,
+                self._config.kp_position,
+                self._config.kp_orientation,
+                self._tick_slices,
+                _TASK,
+            )
+            self._kernel_applies = self._config.base_inverse == "dynamically_consistent"
+            self._scratch_state = self.AllocateDiscreteVariables()
+            self._scratch_views = (
+                self._scratch_state.get_mutable_value(self._dq_index),
+                self._scratch_state.get_mutable_value(self._diagnostics_index),
+            )
 
     @property
     def config(self) -> VelocityControllerConfig:
@@ -322,7 +343,32 @@ class NullSpaceVelocityController(LeafSystem):
             return self._zero.copy(), diagnostics
         return dq, diagnostics
 
+    @property
+    def compiled(self) -> bool:
+        """True if the ticks through osf_tick run the compiled law, False for numpy."""
+        return self._kernel is not None
+
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        kernel = self._kernel
+        if kernel is not None and self._kernel_applies and self._osf_tick_port.HasValue(context):
+            dq, diagnostics = self._scratch_views
+            diagnostics[:] = 0.0
+            status = kernel.velocity_command(
+                self._state_port.Eval(context),
+                self._task_port.Eval(context),
+                self._posture_port.Eval(context),
+                self._osf_tick_port.Eval(context),
+                self._params,
+                dq,
+                diagnostics,
+            )
+            if status == kernel.VELOCITY_OK:
+                discrete_state.SetFrom(self._scratch_state)
+                return
+        self._update_reference(context, discrete_state)
+
+    def _update_reference(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """The tick in numpy (every path; the compiled law matches it on its own)."""
         dq, diagnostics = self._calc_command(context)
         discrete_state.get_mutable_vector(self._dq_index).set_value(dq)
         discrete_state.get_mutable_vector(self._diagnostics_index).set_value(diagnostics)

@@ -25,7 +25,7 @@ the environment variable ``NUMBA_CACHE_DIR`` overrides both. Loading the cached 
 takes about 0.25 s (and importing numba 0.2 s). Where no cache folder can be written at
 all, the kernel compiles in memory in every process (a warning says so).
 ``MOBILE_OSF_COMPILED=0`` makes the controllers use the numpy reference instead (see
-:func:`osf_torque_controller.compiled_default`).
+:func:`mobile_osf.controllers.compiled.compiled_default`).
 
 Conventions as in :mod:`mobile_osf.controllers.osf` (spatial vectors [rotational;
 translational], matrices as Drake returns them). Every floating-point operation that is

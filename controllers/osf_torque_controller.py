@@ -1,8 +1,6 @@
 """The operational-space torque controller over the whole arm+base (paper eq. 1, 3, 7, 8)."""
 
 import math
-import os
-import warnings
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
@@ -12,6 +10,7 @@ from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from mobile_osf.controllers import osf
 from mobile_osf.controllers.checks import Config, rng
+from mobile_osf.controllers.compiled import load_kernel
 from mobile_osf.controllers.friction import FrictionModelConfig, friction_torque
 from mobile_osf.controllers.layouts import (
     NUM_ARM,
@@ -289,17 +288,6 @@ SEARCH_GAIN = 20.0
 """1/s: near its bound the search's speed is this times the depth left (with kv_force 40
 to 80, a critically damped to overdamped stop)."""
 
-COMPILED_ENV = "MOBILE_OSF_COMPILED"
-"""Environment variable read by :func:`compiled_default`."""
-
-
-def compiled_default() -> bool:
-    """Whether an OsfTorqueController built without ``compiled`` runs its tick through the
-    compiled kernel (:mod:`mobile_osf.controllers.osf_kernel`): yes unless the environment
-    variable ``MOBILE_OSF_COMPILED`` is 0, false, no or off."""
-    value = os.environ.get(COMPILED_ENV, "1").strip().lower()
-    return value not in ("0", "false", "no", "off")
-
 
 class OsfTorqueController(LeafSystem):
     """Operational-space force/motion control of ``tool_tip`` over all the robot's joints.
@@ -473,31 +461,9 @@ class OsfTorqueController(LeafSystem):
         # The torque joints' rows of J^T (among the joints the law runs on).
         self._arm_rows = np.arange(self._num_torque) if base_locked else self._arm
         self._max_angular_accel = g.max_task_accel_mps2 / g.task_length_m
-        self._kernel = self._load_kernel(compiled)
+        self._kernel = load_kernel(compiled, "OsfTorqueController", "osf_kernel")
         if self._kernel is not None:
             self._init_compiled()
-
-    def _load_kernel(self, compiled: bool | None):
-        """The osf_kernel module, or None for the numpy reference. numba is imported only
-        here: a default controller falls back to numpy (with a warning) if it is missing."""
-        explicit = compiled is not None
-        if not explicit:
-            compiled = compiled_default()
-        if not compiled:
-            return None
-        try:
-            from mobile_osf.controllers import osf_kernel
-        except ImportError as e:
-            if explicit:
-                raise
-            warnings.warn(
-                f"OsfTorqueController: the compiled kernel is unavailable ({e}); running the "
-                "numpy reference",
-                RuntimeWarning,
-                stacklevel=3,
-            )
-            return None
-        return osf_kernel
 
     def _init_compiled(self) -> None:
         """Constants and scratch of the compiled tick. The scratch, a DiscreteValues of this

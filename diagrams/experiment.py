@@ -499,6 +499,31 @@ def initialize_context(experiment: Experiment, root_context: Context) -> None:
     sensor.set_filter_to_tool_weight(sensor.GetMyMutableContextFromRoot(root_context))
 
 
+COMPILED_SYSTEMS = ("osf_torque_controller", "force_sensor", "null_space_velocity_controller")
+"""The experiment's systems whose ticks run through numba-compiled kernels."""
+
+
+def kernels_cold(experiment: Experiment) -> bool:
+    """True when a compiled system of the experiment will compile its kernel at its first
+    tick (the first run after an install, or after the kernels' source changed)."""
+    from mobile_osf.controllers import osf_kernel, tick_kernels
+
+    systems = [experiment.diagram.GetSubsystemByName(name) for name in COMPILED_SYSTEMS]
+    if not any(system.compiled for system in systems):
+        return False
+    return osf_kernel.cache_is_cold() or tick_kernels.cache_is_cold()
+
+
+def warm_up(experiment: Experiment, root_context: Context) -> None:
+    """Computes one update of each compiled system from ``root_context`` and discards it:
+    their kernels load (or, once after an install, compile) before a simulation's clock
+    starts. The context is unchanged."""
+    for name in COMPILED_SYSTEMS:
+        system = experiment.diagram.GetSubsystemByName(name)
+        if system.compiled:
+            system.EvalUniquePeriodicDiscreteUpdate(system.GetMyContextFromRoot(root_context))
+
+
 def tool_poses(plant: MultibodyPlant, q: np.ndarray) -> list[RigidTransform]:
     """X_WT at each column of ``q`` (joints x samples)."""
     return frame_poses(plant, plant.GetFrameByName("tool_tip"), q)

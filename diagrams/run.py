@@ -18,7 +18,6 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, EventStatus
 
-from mobile_osf.controllers import osf_kernel
 from mobile_osf.controllers.base_velocity_servo import base_axes
 from mobile_osf.controllers.checks import check_value, range_of
 from mobile_osf.controllers.layouts import TaskReference
@@ -27,11 +26,13 @@ from mobile_osf.diagrams.experiment import (
     Experiment,
     in_task_frame,
     initialize_context,
+    kernels_cold,
     make_experiment,
     pose_errors,
     reference_used,
     task_frame_rotations,
     tool_poses,
+    warm_up,
 )
 from mobile_osf.diagrams.faults import fault_metrics
 from mobile_osf.diagrams.graph import write_graph
@@ -275,17 +276,16 @@ def _simulate(
     simulator = Simulator(experiment.diagram)
     context = simulator.get_mutable_context()
     initialize_context(experiment, context)
-    # The compiled controller tick loads (or compiles, once after an install) here, before
-    # the wall clock of the run starts: its time is not the simulation's.
-    torque = experiment.diagram.GetSubsystemByName("osf_torque_controller")
-    if torque.compiled and osf_kernel.cache_is_cold():
+    # The compiled controller ticks load (or compile, once after an install) here, before
+    # the wall clock of the run starts: their time is not the simulation's.
+    if kernels_cold(experiment):
         print(
-            "mobile-osf: compiling the OSF controller's kernel (once after an install, about "
-            "10 s; cached for later runs)",
+            "mobile-osf: compiling the controllers' kernels (once after an install, about "
+            "12 s; cached for later runs)",
             file=sys.stderr,
             flush=True,
         )
-    torque.warm_up(torque.GetMyContextFromRoot(context))
+    warm_up(experiment, context)
     bar = _Progress(scenario.name, scenario.duration_s, progress)
     plant = experiment.plant
     plant_context = plant.GetMyContextFromRoot(context)

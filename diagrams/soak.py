@@ -36,6 +36,7 @@ from mobile_osf.diagrams.experiment import (
     make_experiment,
     task_frame_rotations,
     tool_poses,
+    warm_up,
 )
 from mobile_osf.diagrams.run import build_scenario
 
@@ -104,8 +105,7 @@ def soak(
     simulator = Simulator(experiment.diagram)
     context = simulator.get_mutable_context()
     initialize_context(experiment, context)
-    torque = experiment.diagram.GetSubsystemByName("osf_torque_controller")
-    torque.warm_up(torque.GetMyContextFromRoot(context))
+    warm_up(experiment, context)
     plant = experiment.plant
     plant_context = plant.GetMyContextFromRoot(context)
     stopped: list[str] = []

@@ -445,3 +445,35 @@ def test_make_experiment_leaves_its_scenario_unchanged():
     experiment = make_experiment(scenario)
     assert (list(scenario.q0), list(scenario.posture.q_d)) == before
     assert experiment.scenario.q0 != before[0]  # the IK-solved start lives in the result
+
+
+def test_warm_up_loads_every_compiled_kernel_and_changes_nothing():
+    """The run's warm-up ticks each compiled system once before the clock starts: after it
+    no kernel is left to compile (kernels_cold is False), and the context is as it was."""
+    from pydrake.systems.analysis import Simulator
+
+    from mobile_osf.controllers import osf_kernel, tick_kernels
+    from mobile_osf.diagrams.experiment import (
+        COMPILED_SYSTEMS,
+        initialize_context,
+        kernels_cold,
+        warm_up,
+    )
+
+    experiment = make_experiment(build_scenario("polish_moving"))
+    assert all(experiment.diagram.GetSubsystemByName(n).compiled for n in COMPILED_SYSTEMS)
+    context = Simulator(experiment.diagram).get_mutable_context()
+    initialize_context(experiment, context)
+    before = context.Clone()
+    warm_up(experiment, context)
+    assert not kernels_cold(experiment)
+    for function in (osf_kernel.tick, tick_kernels.sensor_sample, tick_kernels.velocity_command):
+        assert function.signatures  # loaded (or compiled) in this process
+    for name in COMPILED_SYSTEMS:
+        system = experiment.diagram.GetSubsystemByName(name)
+        ours, theirs = system.GetMyContextFromRoot(context), system.GetMyContextFromRoot(before)
+        for group in range(ours.num_discrete_state_groups()):
+            np.testing.assert_array_equal(
+                ours.get_discrete_state(group).get_value(),
+                theirs.get_discrete_state(group).get_value(),
+            )

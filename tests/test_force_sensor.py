@@ -505,13 +505,16 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     [ForceSensorConfig(), PAPER_LIKE, ForceSensorConfig(resolution=[0, 3e-4, 0, 6e-3, 0, 0.0122])],
     ids=["ideal", "paper-like", "some-axes-counted"],
 )
-def test_update_is_bit_identical_to_the_numpy_reference(bare_plant, config) -> None:
-    """The sample the system registers (_update, on Python floats) equals the plain numpy
-    specification (_update_reference) bit for bit, state group by state group, for random
-    readings, orientations, filter states and ticks (noise blocks crossed in any order), and
-    a non-finite reading passes through the count rounding as np.round lets it."""
+def test_compiled_sample_matches_the_numpy_reference(bare_plant, config) -> None:
+    """The sample the system registers (_update: tick_kernels.sensor_sample after the Drake
+    calls) equals the plain numpy specification (_update_reference) for random readings,
+    orientations, filter states and ticks (noise blocks crossed in any order): the filter
+    and wrench_sensor bit for bit (elementwise arithmetic in the same order), wrench_tool_tip
+    to the last bits of its 3 x 3 products (plain loops against numpy's BLAS); and a
+    non-finite reading passes through the count rounding as np.round lets it."""
     rng = np.random.default_rng(5)
-    dut = ForceSensor(bare_plant, config)
+    dut = ForceSensor(bare_plant, config, compiled=True)
+    assert dut.compiled
     context = dut.CreateDefaultContext()
     fast, reference = dut.AllocateDiscreteVariables(), dut.AllocateDiscreteVariables()
     readings = [rng.normal(size=6) * [1, 1, 1, 20, 20, 20] for _ in range(300)]
@@ -524,10 +527,32 @@ def test_update_is_bit_identical_to_the_numpy_reference(bare_plant, config) -> N
         with np.errstate(invalid="ignore"):  # inf - inf in the non-finite reading
             dut._update(context, fast)
             dut._update_reference(context, reference)
-        for group in range(context.num_discrete_state_groups()):
+        for group in (0, 1):  # the filter, wrench_sensor
             assert _same_bits(
                 fast.get_vector(group).get_value(), reference.get_vector(group).get_value()
             ), (k, group)
+        tip, tip_reference = fast.get_value(2), reference.get_value(2)
+        if np.all(np.isfinite(reading)):
+            # Each entry a sum of three products: a few ulps of the largest term.
+            scale = np.max(np.abs(fast.get_value(1))) * 10
+            assert np.max(np.abs(tip - tip_reference)) <= 4 * np.finfo(float).eps * scale, k
+        else:
+            assert_array_equal(np.isfinite(tip), np.isfinite(tip_reference))
+
+
+def test_numpy_reference_is_the_sample_when_not_compiled(bare_plant, monkeypatch) -> None:
+    """compiled=False (or MOBILE_OSF_COMPILED=0) registers the numpy reference itself."""
+    dut = ForceSensor(bare_plant, PAPER_LIKE, compiled=False)
+    assert not dut.compiled
+    monkeypatch.setenv("MOBILE_OSF_COMPILED", "0")
+    assert not ForceSensor(bare_plant, PAPER_LIKE).compiled
+    context = dut.CreateDefaultContext()
+    fixed_inputs(dut, bare_plant, context, np.arange(6.0), RotationMatrix(RollPitchYaw(1, 2, 3)))
+    ours, reference = dut.AllocateDiscreteVariables(), dut.AllocateDiscreteVariables()
+    dut._update(context, ours)
+    dut._update_reference(context, reference)
+    for group in range(3):
+        assert _same_bits(ours.get_value(group), reference.get_value(group))
 
 
 def test_noise_of_a_sample_is_that_of_a_fresh_generator_in_any_order(bare_plant) -> None:
@@ -540,7 +565,8 @@ def test_noise_of_a_sample_is_that_of_a_fresh_generator_in_any_order(bare_plant)
         fresh = np.random.Generator(np.random.Philox(key=99, counter=counter))
         expected = fresh.standard_normal(6)
         assert_array_equal(dut._standard_normals(tick), expected)
-        assert_array_equal(dut._standard_normals_list(tick), expected)
+        block, row = dut._noise_row(tick)
+        assert_array_equal(block[row], expected)
         assert_array_equal(dut._noise(tick), np.array(PAPER_LIKE.noise_std) * expected)
 
 

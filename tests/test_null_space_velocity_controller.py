@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -440,3 +441,48 @@ def test_uncoordinated_scheme_refuses_a_feed_forward_on_the_arm_command():
         "free_motion_high",
         overrides=["velocity.base_inverse=none", "friction_compensation.use_command=false"],
     )
+
+
+@pytest.mark.parametrize("tool_frame", [False, True])
+def test_compiled_law_matches_the_numpy_reference(controller_plant, tool_frame):
+    """The ticks through osf_tick run tick_kernels.velocity_command; it gives the numpy
+    reference's command and diagnostics to 1e-12 on random configurations, ticks taken
+    elsewhere, references, masks and posture terms (and the reference itself when not
+    compiled)."""
+    rng = np.random.default_rng(11)
+    fast = NullSpaceVelocityController(controller_plant, VelocityControllerConfig(), compiled=True)
+    slow = NullSpaceVelocityController(controller_plant, VelocityControllerConfig(), compiled=False)
+    assert fast.compiled and not slow.compiled
+    worst = worst_e_R = 0.0
+    for _ in range(40):
+        q = Q0 + rng.normal(scale=0.3, size=9)
+        q_tick = q + rng.normal(scale=0.02, size=9)
+        p_WT, R_WT, _, _ = kinematics(controller_plant, q_tick)
+        mask = rng.integers(0, 2, size=6).astype(float)
+        task = dataclasses.replace(
+            TaskReferenceValue.hold(
+                p_WT + rng.normal(scale=0.02, size=3),
+                RotationMatrix(RollPitchYaw(rng.normal(scale=0.2, size=3))).matrix() @ R_WT,
+            ),
+            V_WD=rng.normal(scale=0.1, size=6),
+            motion_mask_F=mask,
+            task_frame_is_tool=tool_frame,
+            position_mask_W=rng.integers(0, 2, size=3).astype(float),
+        ).pack()
+        k = np.where(rng.random(9) < 0.5, rng.uniform(0.1, 3.0, 9), 0.0)
+        inputs = dict(
+            state=state_at(q, rng.normal(scale=0.1, size=9)),
+            task=task,
+            posture_vector=posture(
+                q_d=q + rng.normal(scale=0.1, size=9), v_d=rng.normal(size=9), k=k
+            ),
+            osf_tick=build_tick(controller_plant, q_tick, rng.normal(scale=0.1, size=9)),
+        )
+        dq_fast, _, diagnostics_fast = tick(fast, **inputs)
+        dq_slow, _, diagnostics_slow = tick(slow, **inputs)
+        assert_allclose(dq_fast, dq_slow, rtol=0, atol=1e-12)
+        assert_allclose(diagnostics_fast, diagnostics_slow, rtol=0, atol=1e-12)
+        assert diagnostics_fast[DIAG["osf_tick_used"]] == 1.0
+        worst = max(worst, np.abs(dq_slow).max())
+        worst_e_R = max(worst_e_R, diagnostics_slow[DIAG["orientation_error_rad"]])
+    assert worst > 0.1 and worst_e_R > 0.1  # not all near zero

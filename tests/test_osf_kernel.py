@@ -15,15 +15,14 @@ import numpy as np
 import pytest
 
 from mobile_osf.controllers import osf, osf_kernel
+from mobile_osf.controllers.compiled import COMPILED_ENV, compiled_default
 from mobile_osf.controllers.friction import FrictionModelConfig
 from mobile_osf.controllers.layouts import NUM_JOINTS, PostureReference, TaskReference
 from mobile_osf.controllers.osf_torque_controller import (
-    COMPILED_ENV,
     DIAGNOSTICS,
     FrictionCompensationConfig,
     OsfGains,
     OsfTorqueController,
-    compiled_default,
     diagnostics_index,
 )
 from mobile_osf.diagrams.scenario import Scenario
