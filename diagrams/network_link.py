@@ -251,20 +251,6 @@ _ROW_HEADER = 3
 _BOOK_SIZE = 8
 
 
-@dataclass(kw_only=True)
-class _Working:
-    """The link's discrete state, copied out of a DiscreteValues to be updated."""
-
-    queue: FloatArray  # (capacity, _ROW_HEADER + size)
-    book: FloatArray
-    mailbox: FloatArray
-    delivered: FloatArray
-    sequence: float
-    sent_time_s: float
-    dropped: float
-    lost: float
-
-
 class NetworkLink(LeafSystem):
     """One direction of the arm-base TCP/IP link: a sampled, delayed, jittered, stalling,
     in-order message stream read on the receiver's tick.
@@ -439,50 +425,42 @@ class NetworkLink(LeafSystem):
             raise ValueError(f"value must be {self._size} finite numbers, got {value!r}")
         context.SetDiscreteState(self._delivered_state, value)
 
-    def _read(self, discrete_state: DiscreteValues) -> _Working:
-        # The handlers read the in-progress discrete_state, not the context: when the sample
-        # and the receiver tick fall at one instant, the second handler sees the first's work.
-        return _Working(
-            queue=discrete_state.get_value(self._queue_state)
-            .copy()
-            .reshape(self._capacity, _ROW_HEADER + self._size),
-            book=discrete_state.get_value(self._book_state).copy(),
-            mailbox=discrete_state.get_value(self._mailbox_state).copy(),
-            delivered=discrete_state.get_value(self._delivered_state).copy(),
-            sequence=float(discrete_state.get_value(self._sequence_state)[0]),
-            sent_time_s=float(discrete_state.get_value(self._sent_time_state)[0]),
-            dropped=float(discrete_state.get_value(self._dropped_state)[0]),
-            lost=float(discrete_state.get_value(self._lost_state)[0]),
-        )
+    # The handlers work on the in-progress discrete_state, not the context: when the sample
+    # and the receiver tick fall at one instant, the second handler sees the first's work.
+    # They write in place through views of its groups (get_mutable_value), fetching a group
+    # only when they change it: each fetch is a call into Drake, and a send changes only the
+    # queue and the book unless a message lands or drops.
 
-    def _write(self, link: _Working, discrete_state: DiscreteValues) -> None:
-        discrete_state.set_value(self._queue_state, link.queue.reshape(-1))
-        discrete_state.set_value(self._book_state, link.book)
-        discrete_state.set_value(self._mailbox_state, link.mailbox)
-        discrete_state.set_value(self._delivered_state, link.delivered)
-        discrete_state.set_value(self._sequence_state, [link.sequence])
-        discrete_state.set_value(self._sent_time_state, [link.sent_time_s])
-        discrete_state.set_value(self._dropped_state, [link.dropped])
-        discrete_state.set_value(self._lost_state, [link.lost])
+    def _queue_and_book(self, discrete_state: DiscreteValues) -> tuple[FloatArray, FloatArray]:
+        queue = discrete_state.get_mutable_value(self._queue_state)
+        book = discrete_state.get_mutable_value(self._book_state)
+        return queue.reshape(self._capacity, _ROW_HEADER + self._size), book
 
-    def _land(self, link: _Working, now: float) -> None:
+    def _land(
+        self, discrete_state: DiscreteValues, queue: FloatArray, book: FloatArray, now: float
+    ) -> None:
         """Moves every message in flight that has arrived by ``now`` to the mailbox, which
         keeps the newest. Depends on ``now`` only, so it may run any number of times."""
-        book = link.book
         while book[_COUNT] > 0:
-            row = link.queue[int(book[_HEAD])]
+            row = queue[int(book[_HEAD])]
             if row[_ARRIVAL] > now + TIME_TOLERANCE_S:
                 break
-            link.mailbox = row[_ROW_HEADER:].copy()
+            discrete_state.get_mutable_value(self._mailbox_state)[:] = row[_ROW_HEADER:]
             book[_MAILBOX_FULL] = 1.0
             book[_MAILBOX_INDEX] = row[_INDEX]
             book[_MAILBOX_SENT] = row[_SENT]
             book[_HEAD] = (book[_HEAD] + 1) % self._capacity
             book[_COUNT] -= 1
 
-    def _push(self, link: _Working, now: float, value: FloatArray) -> None:
+    def _push(
+        self,
+        discrete_state: DiscreteValues,
+        queue: FloatArray,
+        book: FloatArray,
+        now: float,
+        value: FloatArray,
+    ) -> None:
         """Puts the message sampled at ``now`` in flight, dropping the oldest if full."""
-        book = link.book
         index = int(book[_NEXT_INDEX])
         due = now + self._delay_s + message_jitter(self._seed, index, self._jitter_s)
         # In order (TCP): never before the message ahead. This keeps the queue sorted by
@@ -491,47 +469,45 @@ class NetworkLink(LeafSystem):
         if book[_COUNT] == self._capacity:
             book[_HEAD] = (book[_HEAD] + 1) % self._capacity
             book[_COUNT] -= 1
-            link.dropped += 1.0
+            discrete_state.get_mutable_value(self._dropped_state)[0] += 1.0
         row = int((book[_HEAD] + book[_COUNT]) % self._capacity)
-        link.queue[row, :_ROW_HEADER] = (arrival, now, index)
-        link.queue[row, _ROW_HEADER:] = value
+        queue[row, :_ROW_HEADER] = (arrival, now, index)
+        queue[row, _ROW_HEADER:] = value
         book[_COUNT] += 1
         book[_NEXT_INDEX] = index + 1
         book[_LAST_ARRIVAL] = arrival
 
-    def _read_mailbox(self, link: _Working) -> None:
+    def _read_mailbox(self, discrete_state: DiscreteValues, book: FloatArray) -> None:
         """The receiver reads: the outputs take the mailbox's message, if any."""
-        book = link.book
         if book[_MAILBOX_FULL]:
-            link.delivered = link.mailbox.copy()
-            link.sequence = float(book[_MAILBOX_INDEX]) + 1.0
-            link.sent_time_s = float(book[_MAILBOX_SENT])
+            mailbox = discrete_state.get_mutable_value(self._mailbox_state)
+            discrete_state.get_mutable_value(self._delivered_state)[:] = mailbox
+            discrete_state.get_mutable_value(self._sequence_state)[0] = book[_MAILBOX_INDEX] + 1.0
+            discrete_state.get_mutable_value(self._sent_time_state)[0] = book[_MAILBOX_SENT]
             book[_MAILBOX_FULL] = 0.0
 
     def _on_send(self, context: Context, discrete_state: DiscreteValues) -> None:
         now = context.get_time()
-        link = self._read(discrete_state)
+        queue, book = self._queue_and_book(discrete_state)
         # Landing first leaves only messages due after now in the queue, so whether a push
         # drops depends on time alone, not on whether the receiver's tick ran first.
-        self._land(link, now)
+        self._land(discrete_state, queue, book, now)
         if self._losses and time_windows.active(now, self._losses) >= 0:
-            link.book[_NEXT_INDEX] += 1.0
-            link.lost += 1.0
+            book[_NEXT_INDEX] += 1.0
+            discrete_state.get_mutable_value(self._lost_state)[0] += 1.0
         else:
-            self._push(link, now, self._message_port.Eval(context))
-        self._land(link, now)
-        if link.book[_LAST_RECEIVE] == now:
+            self._push(discrete_state, queue, book, now, self._message_port.Eval(context))
+        self._land(discrete_state, queue, book, now)
+        if book[_LAST_RECEIVE] == now:
             # The receiver's tick at this instant ran before this sample: read again.
-            self._read_mailbox(link)
-        self._write(link, discrete_state)
+            self._read_mailbox(discrete_state, book)
 
     def _on_receive(self, context: Context, discrete_state: DiscreteValues) -> None:
         now = context.get_time()
-        link = self._read(discrete_state)
-        self._land(link, now)
-        link.book[_LAST_RECEIVE] = now
-        self._read_mailbox(link)
-        self._write(link, discrete_state)
+        queue, book = self._queue_and_book(discrete_state)
+        self._land(discrete_state, queue, book, now)
+        book[_LAST_RECEIVE] = now
+        self._read_mailbox(discrete_state, book)
 
 
 class BaseStatePredictor(LeafSystem):
