@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.symbolic import Expression, MakeVectorVariable, exp, if_then_else, tanh
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import SymbolicVectorSystem
 
 from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import (
@@ -88,7 +90,7 @@ def _arm_torque(v_arm: np.ndarray, model: FrictionModelConfig, factors: np.ndarr
     return tau - (factors - 1.0) * VISCOUS_NMS * v
 
 
-class JointFriction(LeafSystem):
+class JointFriction(Diagram):
     """Friction of the arm joints as a generalized force on the plant.
 
     .. pydrake_system::
@@ -106,7 +108,12 @@ class JointFriction(LeafSystem):
     times the tabled Coulomb friction with its breakaway peak, plus ``(f_j - 1) B G^2``
     viscous on top of the SDF's damping, with ``f`` the config's seeded mismatch factors
     (fixed at construction).
-    Direct feedthrough from the velocities, evaluated at every plant step.
+
+    The law, with its constants folded in, is a symbolic expression per joint evaluated in
+    C++ by a SymbolicVectorSystem (``friction_law``) inside this diagram: it runs at every
+    plant step, where a Python callback cost ~20 us against ~4 us for the expressions
+    (tests/test_joint_friction.py holds it to the numpy law ``_arm_torque``). Direct
+    feedthrough from the velocities.
     """
 
     def __init__(
@@ -118,23 +125,16 @@ class JointFriction(LeafSystem):
     ):
         super().__init__()
         config.validate()
-        self._model = config.friction_model()
+        model = config.friction_model()
         self._factors = config.factors(table.size)
-        self._num_base = num_base
-        self._num_joints = num_base + table.size
-        # _arm_torque's law per joint on Python floats (it runs at every plant step; a
-        # dozen numpy calls on six numbers cost several times the arithmetic):
-        # (gear sign, Coulomb level motor-positive, motor-negative, factor, viscous excess).
-        m = self._model
-        self._joints = [
-            (
-                math.copysign(1.0, g),
-                float(cp) * m.coulomb_scale,
-                float(cn) * m.coulomb_scale,
-                float(f),
-                float((f - 1.0) * b),
-            )
-            for g, cp, cn, f, b in zip(
+        n = num_base + table.size
+        x = MakeVectorVariable(2 * n, "x")
+        peak = model.stiction_ratio - 1.0
+        inv_vs = 1.0 / model.stribeck_velocity_radps
+        inv_eps = 1.0 / model.smoothing_radps
+        force = [Expression(0.0)] * num_base
+        for j, (g, cp, cn, f, b) in enumerate(
+            zip(
                 table.motor_sign,
                 table.coulomb_positive_Nm,
                 table.coulomb_negative_Nm,
@@ -142,33 +142,25 @@ class JointFriction(LeafSystem):
                 table.viscous_Nms,
                 strict=True,
             )
-        ]
-        # The law's shape: breakaway excess over Coulomb, 1 / Stribeck speed, 1 / smoothing.
-        self._shape = (
-            m.stiction_ratio - 1.0,
-            1.0 / m.stribeck_velocity_radps,
-            1.0 / m.smoothing_radps,
-        )
-        n = self._num_joints
-        self._state_port = self.DeclareVectorInputPort(name="state", size=2 * n)
-        self.DeclareVectorOutputPort(name="generalized_force", size=n, calc=self._calc_force)
+        ):
+            v = x[n + num_base + j]
+            # friction_torque's Coulomb level for the motor's direction sign(G v), its
+            # breakaway peak and tanh smoothing, times the mismatch factor; then the
+            # viscous excess over the SDF's damping, (f - 1) B G^2 v.
+            coulomb = if_then_else(
+                math.copysign(1.0, g) * v >= 0.0,
+                float(cp) * model.coulomb_scale,
+                float(cn) * model.coulomb_scale,
+            )
+            level = coulomb * (1.0 + peak * exp(-(v * inv_vs) * (v * inv_vs)))
+            force.append(-(level * tanh(v * inv_eps)) * float(f) - float((f - 1.0) * b) * v)
+        builder = DiagramBuilder()
+        law = builder.AddNamedSystem("friction_law", SymbolicVectorSystem(input=x, output=force))
+        builder.ExportInput(law.get_input_port(), "state")
+        builder.ExportOutput(law.get_output_port(), "generalized_force")
+        builder.BuildInto(self)
 
     @property
     def factors(self) -> np.ndarray:
         """The per-joint mismatch factors this arm uses (6)."""
         return self._factors.copy()
-
-    def _calc_force(self, context: Context, output: BasicVector) -> None:
-        # _arm_torque's arithmetic on floats (tests/test_joint_friction.py: equal to 1e-12).
-        n, nb = self._num_joints, self._num_base
-        v_arm = self._state_port.Eval(context)[n + nb :].tolist()
-        peak, inv_vs, inv_eps = self._shape
-        force = [0.0] * n
-        for j, (v, (sign, c_pos, c_neg, f, b_excess)) in enumerate(
-            zip(v_arm, self._joints, strict=True)
-        ):
-            coulomb = c_pos if sign * v >= 0.0 else c_neg
-            x = v * inv_vs
-            level = coulomb * (1.0 + peak * math.exp(-x * x))
-            force[nb + j] = -(level * math.tanh(v * inv_eps)) * f - b_excess * v
-        output.SetFromVector(force)

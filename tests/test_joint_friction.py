@@ -190,9 +190,9 @@ def test_the_station_applies_friction_only_when_enabled():
         (0.2, {"smoothing_radps": 0.2}),
     ],
 )
-def test_float_path_is_the_friction_law(spread, shape):
-    """The output (computed on Python floats for speed) is ``_arm_torque``, the numpy law
-    that friction_torque defines, to 1e-12 relative, at random speeds through the
+def test_expressions_are_the_friction_law(spread, shape):
+    """The output (symbolic expressions evaluated in C++, for speed) is ``_arm_torque``, the
+    numpy law that friction_torque defines, to 1e-12 relative, at random speeds through the
     smoothing, breakaway and Coulomb ranges, both signs, with and without mismatch."""
     from mobile_osf.diagrams.joint_friction import _arm_torque
 
