@@ -259,11 +259,15 @@ class BaseDrive(LeafSystem):
         state.SetFromVector(np.concatenate((q, state.get_value()[BASE_DOF:])))
 
     def _calc_desired_state(self, context: Context, output: BasicVector) -> None:
-        x = context.get_discrete_state(self._trajectory_state).get_value()
+        # On floats (the plant reads this at every step; numpy on six numbers costs several
+        # times the arithmetic), the same operations as q_ref + since_tick v_ref.
+        q0, q1, q2, v0, v1, v2 = (
+            context.get_discrete_state(self._trajectory_state).get_value().tolist()
+        )
         t = context.get_time()
         since_tick = t - self._period_s * math.floor(t / self._period_s + 1e-9)
         output.SetFromVector(
-            np.concatenate((x[:BASE_DOF] + since_tick * x[BASE_DOF:], x[BASE_DOF:]))
+            [q0 + since_tick * v0, q1 + since_tick * v1, q2 + since_tick * v2, v0, v1, v2]
         )
 
     def _calc_velocity_reference(self, context: Context, output: BasicVector) -> None:

@@ -143,6 +143,16 @@ def message_jitter(seed: int, index: int, jitter_s: float) -> float:
     return jitter_s * float(_counter_rng(seed).at(index, _JITTER_STREAM).random())
 
 
+@functools.lru_cache(maxsize=256)
+def _block_slots(seed: int, block: int, start_probability: float) -> tuple[int, ...]:
+    """The slots of ``block`` (``_SLOTS_PER_BLOCK`` of them from block x _SLOTS_PER_BLOCK)
+    whose draw falls below ``start_probability``: a pure function of its arguments, kept
+    for the blocks a run is in (each send asks for the one or two around its time)."""
+    draws = _counter_rng(seed).at(block, _STALL_STREAM).random(_SLOTS_PER_BLOCK)
+    first = block * _SLOTS_PER_BLOCK
+    return tuple(first + int(i) for i in np.flatnonzero(draws < start_probability))
+
+
 @functools.lru_cache(maxsize=16)
 def _counter_rng(seed: int) -> CounterRng:
     """One re-keyable generator per seed (the draws are functions of seed and counter)."""
@@ -173,17 +183,24 @@ class StallSchedule:
     # Injected windows of their own lengths, (start, end) s.
     extra_s: tuple[tuple[float, float], ...] = ()
 
-    def _random_starts(self, first_slot: int, last_slot: int) -> FloatArray:
-        """Start times of the random windows of slots first_slot..last_slot (inclusive)."""
+    def _random_slots(self, first_slot: int, last_slot: int) -> list[int]:
+        """The slots first_slot..last_slot (inclusive) that start a random window."""
         first_slot = max(first_slot, 0)
         if self.start_probability <= 0 or last_slot < first_slot:
-            return np.zeros(0)
-        starts = []
+            return []
+        slots: list[int] = []
         for block in range(first_slot // _SLOTS_PER_BLOCK, last_slot // _SLOTS_PER_BLOCK + 1):
-            draws = _counter_rng(self.seed).at(block, _STALL_STREAM).random(_SLOTS_PER_BLOCK)
-            slots = block * _SLOTS_PER_BLOCK + np.flatnonzero(draws < self.start_probability)
-            starts.append(slots[(slots >= first_slot) & (slots <= last_slot)] * self.slot_s)
-        return np.concatenate(starts)
+            slots.extend(
+                slot
+                for slot in _block_slots(self.seed, block, self.start_probability)
+                if first_slot <= slot <= last_slot
+            )
+        return slots
+
+    def _random_starts(self, first_slot: int, last_slot: int) -> FloatArray:
+        """Start times of the random windows of slots first_slot..last_slot (inclusive)."""
+        slots = np.array(self._random_slots(first_slot, last_slot), dtype=np.int64)
+        return slots * self.slot_s
 
     def windows(self, t0: float, t1: float) -> list[tuple[float, float]]:
         """The windows [start, end) that overlap [t0, t1), sorted by start, s."""
@@ -199,24 +216,26 @@ class StallSchedule:
         starts = np.sort(starts[(starts < t1) & (starts + self.stall_s > t0)])
         return sorted([(float(s), float(s) + self.stall_s) for s in starts] + extra)
 
-    def _ends_of_windows_containing(self, t: float) -> FloatArray:
-        """Ends of the windows with start <= t < end, to within TIME_TOLERANCE_S."""
-        extra = [e for s, e in self.extra_s if s - TIME_TOLERANCE_S <= t < e - TIME_TOLERANCE_S]
+    def _ends_of_windows_containing(self, t: float) -> list[float]:
+        """Ends of the windows with start <= t < end, to within TIME_TOLERANCE_S (on floats:
+        the link asks this for every message it sends)."""
+        ends = [e for s, e in self.extra_s if s - TIME_TOLERANCE_S <= t < e - TIME_TOLERANCE_S]
         if self.stall_s <= 0:
-            return np.asarray(extra, dtype=np.float64)
-        random = self._random_starts(
+            return ends
+        slots = self._random_slots(
             math.floor((t - self.stall_s) / self.slot_s) - 1, math.floor(t / self.slot_s) + 1
         )
-        starts = np.concatenate((random, np.asarray(self.starts_s, dtype=np.float64)))
-        ends = starts + self.stall_s
-        inside = (starts - TIME_TOLERANCE_S <= t) & (t < ends - TIME_TOLERANCE_S)
-        return np.concatenate((ends[inside], np.asarray(extra, dtype=np.float64)))
+        for start in [slot * self.slot_s for slot in slots] + list(self.starts_s):
+            end = start + self.stall_s
+            if start - TIME_TOLERANCE_S <= t < end - TIME_TOLERANCE_S:
+                ends.append(end)
+        return ends
 
     def is_stalled(self, t: float) -> bool:
         """Whether time t lies in a stall window."""
         if self.stall_s <= 0 and not self.extra_s:
             return False
-        return self._ends_of_windows_containing(t).size > 0
+        return len(self._ends_of_windows_containing(t)) > 0
 
     def release_time(self, t: float) -> float:
         """The end of the chain of windows that contains t; t itself if t is not stalled."""
@@ -224,9 +243,9 @@ class StallSchedule:
             return t
         for _ in range(MAX_CHAINED_STALLS):
             ends = self._ends_of_windows_containing(t)
-            if ends.size == 0:
+            if not ends:
                 return t
-            t = float(np.max(ends))
+            t = float(max(ends))
         raise RuntimeError(
             f"more than {MAX_CHAINED_STALLS} stall windows chained at t = {t} s: the link "
             "never recovers; lower stall_rate_hz or stall_s"
