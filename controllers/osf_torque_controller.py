@@ -497,8 +497,11 @@ class OsfTorqueController(LeafSystem):
                 self._gamma_index,
             )
         )
+        # Read-only like the cache views the ports give (one compiled specialization).
         self._no_posture = np.zeros(self._posture_layout.size())
         self._no_command = np.zeros(len(self._damping))
+        self._no_posture.flags.writeable = False
+        self._no_command.flags.writeable = False
         self._follow_command = self._compensation.joint and self._compensation.use_command
         self._kV = JacobianWrtVariable.kV
 
@@ -569,9 +572,11 @@ class OsfTorqueController(LeafSystem):
         if kernel is None:
             self._update_reference(context, discrete_state)
             return
-        x = self._state_port.Eval(context)
-        wrench_W = self._wrench_port.Eval(context)
-        ref = self._task_port.Eval(context)
+        # Read-only views of the inputs' cached values (Eval would copy each): read here and
+        # by the kernel only, within this tick.
+        x = self._state_port.EvalBasicVector(context).get_value()
+        wrench_W = self._wrench_port.EvalBasicVector(context).get_value()
+        ref = self._task_port.EvalBasicVector(context).get_value()
         if not kernel.inputs_finite(x, wrench_W, ref):
             self._update_reference(context, discrete_state)  # zero torque, flagged
             return
@@ -586,10 +591,14 @@ class OsfTorqueController(LeafSystem):
         X_WT = plant.CalcRelativeTransform(ctx, world, tool).GetAsMatrix34()
         posture_port = self._posture_port
         has_posture = posture_port.HasValue(context)
-        posture = posture_port.Eval(context) if has_posture else self._no_posture
+        posture = (
+            posture_port.EvalBasicVector(context).get_value() if has_posture else self._no_posture
+        )
         command_port = self._joint_velocity_port
         use_command = self._follow_command and command_port.HasValue(context)
-        command = command_port.Eval(context) if use_command else self._no_command
+        command = (
+            command_port.EvalBasicVector(context).get_value() if use_command else self._no_command
+        )
         scratch = self._scratch
         scratch.SetFrom(context.get_discrete_state())
         kernel.tick(
