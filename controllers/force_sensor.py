@@ -175,10 +175,12 @@ class ForceSensor(LeafSystem):
     ``compiled`` (default :func:`~mobile_osf.controllers.compiled.compiled_default`): True
     runs the sample's arithmetic, after its Drake calls, in one numba-compiled call
     (:func:`~mobile_osf.controllers.tick_kernels.sensor_sample`); False runs the numpy
-    :meth:`_update_reference`, which the kernel matches (bit for bit but for the last bits
-    of the tip wrench's rotation; tests/test_force_sensor.py). The noise generator, its memo
-    of draws and the kernel's scratch are shared by every context of one sensor (they hold
-    no state of a run between samples), so one sensor serves one thread at a time.
+    :meth:`_update_reference`, which the kernel matches (the filter bit for bit; with
+    gravity along world z wrench_sensor too and the tip wrench to the last bits of its
+    rotation, with gravity off z both wrenches to those last bits;
+    tests/test_force_sensor.py). The noise generator, its memo of draws and the kernel's
+    scratch are shared by every context of one sensor (they hold no state of a run between
+    samples), so one sensor serves one thread at a time.
 
     The tool mass and COM are the weld child body's, read from the finalized plant at
     construction: that body must be everything the sensor carries.

@@ -25,7 +25,8 @@ import zlib
 
 import numpy as np
 
-from mobile_osf.controllers.osf_kernel import _jit, _orientation_error
+from mobile_osf.controllers import osf_kernel
+from mobile_osf.controllers.osf_kernel import _jit, _orientation_error, _uncached
 
 # --- ForceSensor ------------------------------------------------------------------------
 
@@ -260,12 +261,12 @@ def velocity_command(state, task, posture, tick, params, out_dq, out_diagnostics
 
 
 # numba's cache is keyed on this file alone, and velocity_command compiles osf_kernel's
-# _orientation_error into itself: a change there alone would leave the old copy running.
-# The cached _frozen_callee returns the fingerprint of the source it was compiled with;
-# when that is not the fingerprint now, every function here is recompiled (and re-cached).
-_CALLEE = zlib.crc32(
-    inspect.getsource(getattr(_orientation_error, "py_func", _orientation_error)).encode()
-)
+# _orientation_error into itself, with the constants that function reads and _jit's
+# options: a change there alone would leave the old copy running. The cached
+# _frozen_callee returns the fingerprint of osf_kernel.py's whole source as it was when
+# these were compiled; when that is not the fingerprint now, every function here is
+# recompiled (numba's recompile also empties their cache index, so the next call compiles).
+_CALLEE = zlib.crc32(inspect.getsource(osf_kernel).encode())
 
 
 @_jit
@@ -273,21 +274,8 @@ def _frozen_callee():
     return _CALLEE
 
 
-def cache_is_cold() -> bool:
-    """True when the next sample or velocity tick will compile its kernel."""
-    for function in (sensor_sample, velocity_command):
-        if getattr(function, "signatures", None):
-            continue
-        try:
-            if not os.path.exists(function._cache._cache_file._index_path):
-                return True
-        except AttributeError:  # uncached (no writable folder) or NUMBA_DISABLE_JIT
-            return True
-    return False
-
-
 def _recompile_if_stale() -> bool:
-    """Recompiles the kernels if their copy of _orientation_error is stale (True if so)."""
+    """Recompiles the kernels if their copy of osf_kernel's code is stale (True if so)."""
     if _frozen_callee() == _CALLEE:
         return False
     for function in (_frozen_callee, _all_finite, sensor_sample, velocity_command):
@@ -296,4 +284,22 @@ def _recompile_if_stale() -> bool:
     return True
 
 
-_recompile_if_stale()
+_RECOMPILED = _recompile_if_stale()
+
+
+def cache_is_cold() -> bool:
+    """True when the next sample or velocity tick will compile its kernel (not loaded in
+    this process, and no cache on disk or one just invalidated by _recompile_if_stale)."""
+    for function in (sensor_sample, velocity_command):
+        if getattr(function, "signatures", None):
+            continue
+        if not hasattr(function, "recompile"):  # NUMBA_DISABLE_JIT: plain Python
+            continue
+        if _RECOMPILED or function.__name__ in _uncached:
+            return True
+        try:
+            if not os.path.exists(function._cache._cache_file._index_path):
+                return True
+        except AttributeError:
+            return True
+    return False

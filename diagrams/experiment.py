@@ -505,12 +505,13 @@ COMPILED_SYSTEMS = ("osf_torque_controller", "force_sensor", "null_space_velocit
 
 def kernels_cold(experiment: Experiment) -> bool:
     """True when a compiled system of the experiment will compile its kernel at its first
-    tick (the first run after an install, or after the kernels' source changed)."""
-    from mobile_osf.controllers import osf_kernel, tick_kernels
-
+    tick (the first run after an install, or after the kernels' source changed). Imports
+    numba only if a system is compiled."""
     systems = [experiment.diagram.GetSubsystemByName(name) for name in COMPILED_SYSTEMS]
     if not any(system.compiled for system in systems):
         return False
+    from mobile_osf.controllers import osf_kernel, tick_kernels
+
     return osf_kernel.cache_is_cold() or tick_kernels.cache_is_cold()
 
 

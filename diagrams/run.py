@@ -280,8 +280,8 @@ def _simulate(
     # the wall clock of the run starts: their time is not the simulation's.
     if kernels_cold(experiment):
         print(
-            "mobile-osf: compiling the controllers' kernels (once after an install, about "
-            "12 s; cached for later runs)",
+            "mobile-osf: compiling the controllers' kernels (once per install or checkout, "
+            "10-20 s; cached for later runs)",
             file=sys.stderr,
             flush=True,
         )

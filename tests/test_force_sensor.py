@@ -540,6 +540,33 @@ def test_compiled_sample_matches_the_numpy_reference(bare_plant, config) -> None
             assert_array_equal(np.isfinite(tip), np.isfinite(tip_reference))
 
 
+def test_compiled_sample_with_gravity_off_the_z_axis_matches_the_reference() -> None:
+    """With gravity not along world z the kernel takes its other weight branch (g_S = R_WS^T
+    g_W in full): the filter bit for bit, both wrenches to the last bits of their 3 x 3
+    products (plain loops against numpy's BLAS)."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(plant_config(), builder)
+    models.add_mobile_puma(plant, Parser(plant))
+    plant.mutable_gravity_field().set_gravity_vector([1.5, -2.0, -9.4])
+    plant.Finalize()
+    rng = np.random.default_rng(8)
+    dut = ForceSensor(plant, PAPER_LIKE, compiled=True)
+    context = dut.CreateDefaultContext()
+    fast, reference = dut.AllocateDiscreteVariables(), dut.AllocateDiscreteVariables()
+    eps = np.finfo(float).eps
+    for k in range(200):
+        R_WS = RotationMatrix(RollPitchYaw(rng.uniform(-math.pi, math.pi, 3)))
+        fixed_inputs(dut, plant, context, rng.normal(size=6) * [1, 1, 1, 20, 20, 20], R_WS)
+        context.SetDiscreteState(0, np.append(rng.normal(size=6) * 5, float(k)))
+        dut._update(context, fast)
+        dut._update_reference(context, reference)
+        assert _same_bits(fast.get_value(0), reference.get_value(0)), k
+        for group in (1, 2):
+            a, b = fast.get_value(group), reference.get_value(group)
+            scale = np.max(np.abs(reference.get_value(1))) + dut.tool_mass * 12.0
+            assert np.max(np.abs(a - b)) <= 4 * eps * scale, (k, group)
+
+
 def test_numpy_reference_is_the_sample_when_not_compiled(bare_plant, monkeypatch) -> None:
     """compiled=False (or MOBILE_OSF_COMPILED=0) registers the numpy reference itself."""
     dut = ForceSensor(bare_plant, PAPER_LIKE, compiled=False)

@@ -486,3 +486,26 @@ def test_compiled_law_matches_the_numpy_reference(controller_plant, tool_frame):
         worst = max(worst, np.abs(dq_slow).max())
         worst_e_R = max(worst_e_R, diagnostics_slow[DIAG["orientation_error_rad"]])
     assert worst > 0.1 and worst_e_R > 0.1  # not all near zero
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_nonfinite_feed_forward_on_an_unweighted_joint_is_flagged(controller_plant, compiled):
+    """A non-finite v_d where k = 0 (a term the law multiplies by zero) still makes the
+    tick's inputs non-finite: zero command and the flag, compiled or not."""
+    dut = NullSpaceVelocityController(
+        controller_plant, VelocityControllerConfig(), compiled=compiled
+    )
+    p_WT, R_WT, _, _ = kinematics(controller_plant, Q0)
+    task = TaskReferenceValue.hold(p_WT, R_WT).pack()
+    v_d = np.zeros(9)
+    v_d[5] = np.nan
+    k = np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    dq, _, diagnostics = tick(
+        dut,
+        state=state_at(Q0),
+        task=task,
+        posture_vector=posture(q_d=Q0, v_d=v_d, k=k),
+        osf_tick=build_tick(controller_plant, Q0, np.zeros(9)),
+    )
+    assert_array_equal(dq, np.zeros(9))
+    assert diagnostics[DIAG["nonfinite"]] == 1.0
