@@ -162,6 +162,7 @@ TARGETS = (
 )
 
 STARTUP_SCENARIO = "free_motion_low"
+_OSF_STEP_LIMIT = next(t.limit for t in TARGETS if t.figure == "osf_step_us")
 
 # Run in a fresh interpreter: the wall time from the parent's start of the process to the
 # end of the first simulated step (build, IK, diagram, compiled kernel, one step), through
@@ -675,15 +676,19 @@ def format_report(result: dict) -> str:
     if startup:
         lines.append(
             f"start-up of {STARTUP_SCENARIO} to its first simulated step: cold cache "
-            f"{startup['cold']:.1f} s (+{startup['cold_extra']:.1f} s over warm; target <= 15), "
-            f"warm {startup['warm']:.1f} s (target <= 3)"
+            f"{startup['cold']:.1f} s (+{startup['cold_extra']:.1f} s over warm; target "
+            f"{_verdict(result, 'startup_s', 'cold_extra')}), warm {startup['warm']:.1f} s "
+            f"(target {_verdict(result, 'startup_s', 'warm')})"
         )
     osf = result.get("osf_step_us") or {}
     if osf:
         lines.append(
             "OSF per step inside the diagram: "
-            + ", ".join(f"{k} {v:.0f} us" for k, v in osf.items())
-            + " (target <= 50)"
+            + ", ".join(
+                f"{k} {v:.0f} us {'PASS' if v <= _OSF_STEP_LIMIT else 'MISS'}"
+                for k, v in osf.items()
+            )
+            + f" (target <= {_OSF_STEP_LIMIT:g})"
         )
     passed = sum(t["pass"] for t in result["targets"])
     lines.append(f"targets: {passed}/{len(result['targets'])} met (reported, not enforced)")

@@ -13,6 +13,7 @@ made contact, is a ``mobile-osf: warning:`` line; the exit code is unchanged.
 
 import argparse
 import contextlib
+import json
 import math
 import os
 import shlex
@@ -608,9 +609,17 @@ def bench(
     quick: bool = False,
     only: Sequence[str] = (),
     quiet: bool = False,
+    instructions: bool = False,
 ) -> int:
     """``mobile-osf bench``: speed of each scenario and cost of each system, printed and
-    written to ``out_dir/bench.json``; ``quick`` is the short CI run."""
+    written to ``out_dir/bench.json``; ``quick`` is the short CI run. ``instructions``:
+    instead, executed instructions per step (callgrind) of the diagram and the plant alone,
+    written to ``out_dir/instructions.json``."""
+    if instructions:
+        if quick:
+            with _checking_input():
+                raise ValueError("--quick does not apply to --instructions (its span is fixed)")
+        return _bench_instructions(out_dir=out_dir, only=only, quiet=quiet)
     from mobile_osf.diagrams.bench import (
         DEFAULT_SETTINGS,
         QUICK_SETTINGS,
@@ -632,6 +641,28 @@ def bench(
         return 1
     print(format_report(result))
     print(f"results: {Path(out_dir) / 'bench.json'}")
+    return 0
+
+
+def _bench_instructions(*, out_dir: str | Path, only: Sequence[str], quiet: bool) -> int:
+    from mobile_osf.diagrams.bench import BenchError
+    from mobile_osf.diagrams.instructions import DEFAULT_NAMES, format_table, measure
+
+    with _checking_input():
+        names = list(dict.fromkeys(only)) if only else list(DEFAULT_NAMES)
+        for n in names:
+            build_scenario(n)
+        _check_out_folder(out_dir)
+    try:
+        result = measure(names, progress=not quiet)
+    except BenchError as e:
+        print(f"{PROG}: bench: {_one_line(str(e))}", file=sys.stderr)
+        return 1
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "instructions.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(format_table(result))
+    print(f"results: {out / 'instructions.json'}")
     return 0
 
 
@@ -1114,6 +1145,13 @@ def make_parser() -> argparse.ArgumentParser:
         help="measure only these scenarios (repeatable)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument(
+        "--instructions",
+        action="store_true",
+        help="instead: executed instructions per step (valgrind's callgrind) of the diagram "
+        "and the plant alone, free_motion_low and polish_moving unless --only; "
+        "DIR/instructions.json; about 2 minutes per count",
+    )
 
     p = commands.add_parser(
         "sweep",
@@ -1269,7 +1307,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 quiet=args.quiet,
             )
         if args.command == "bench":
-            return bench(out_dir=args.out, quick=args.quick, only=args.only, quiet=args.quiet)
+            return bench(
+                out_dir=args.out,
+                quick=args.quick,
+                only=args.only,
+                quiet=args.quiet,
+                instructions=args.instructions,
+            )
         if args.command == "sweep":
             return sweep(
                 name=args.name,

@@ -1,5 +1,6 @@
 """Runs the command line as a user would: a subprocess from the project root."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -7,8 +8,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
-    """``mobile-osf ARGS`` from the project root, with stdin closed (never a terminal)."""
+def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """``mobile-osf ARGS`` from the project root, with stdin closed (never a terminal);
+    ``env`` entries replace the environment's."""
     return subprocess.run(
         [sys.executable, "-m", "mobile_osf.diagrams", *args],
         cwd=ROOT,
@@ -16,4 +18,5 @@ def cli(*args: str) -> subprocess.CompletedProcess:
         text=True,
         stdin=subprocess.DEVNULL,
         timeout=120,
+        env=None if env is None else {**os.environ, **env},
     )

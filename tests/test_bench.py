@@ -5,6 +5,7 @@ contact as the full diagram."""
 
 import json
 import math
+import shutil
 import subprocess
 
 import pytest
@@ -108,3 +109,49 @@ def test_bench_rejects_an_unknown_scenario_on_one_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "unknown scenario 'nope'" in result.stderr
     assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.skipif(
+    shutil.which("valgrind") is None or shutil.which("callgrind_control") is None,
+    reason="valgrind not installed (.ci/run installs it)",
+)
+def test_instruction_count_is_repeatable_and_the_plants_size():
+    """bench --instructions counts the span alone: two counts of the same span agree to
+    2 % (the build, inputs and hash seed fixed; seen: 0.8 % apart over 10 steps, 0.007 %
+    over 20), and the plant alone's count per step is of the size a 1 ms PUMA step takes
+    (0.3-3 M instructions), so neither the warm-up nor the interpreter's start is in it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mobile_osf.diagrams.instructions import count
+
+    span_s = 0.02
+
+    def one(_) -> int:
+        return count("free_motion_low", "plant", warm_s=0.05, span_s=span_s)
+
+    with ThreadPoolExecutor(2) as pool:
+        counts = list(pool.map(one, [0, 1]))
+    assert abs(counts[0] - counts[1]) <= 0.02 * counts[0], counts
+    per_step = counts[0] / (span_s / 1e-3)
+    assert 3e5 < per_step < 3e6, per_step
+
+
+def test_instructions_without_valgrind_fail_on_one_line(tmp_path):
+    """No valgrind on the PATH: exit 1, one line naming it and the package to install."""
+    result = cli(
+        "bench", "--instructions", "--quiet", "--out", str(tmp_path / "i"), "--only",
+        "free_motion_low", env={"PATH": str(tmp_path)},
+    )  # fmt: skip
+    assert result.returncode == 1, result.stderr
+    assert result.stderr.count("\n") == 1 and "valgrind not found" in result.stderr
+    assert "apt-get install valgrind" in result.stderr
+    assert not (tmp_path / "i").exists()
+
+
+def test_instructions_refuse_quick_on_one_line(tmp_path):
+    """--quick has no meaning for --instructions (fixed span): exit 2, one line, nothing
+    written."""
+    result = cli("bench", "--instructions", "--quick", "--out", str(tmp_path / "i"))
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "--quick does not apply" in result.stderr
+    assert not (tmp_path / "i").exists()
