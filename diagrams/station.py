@@ -123,8 +123,12 @@ def _configure_arm_actuators(
     kp, kd = (float(g) for g in gains)
     if not (np.isfinite(kp) and np.isfinite(kd) and kp >= 0 and kd >= 0):
         raise ValueError(f"arm_pd_gains must be two finite numbers >= 0, got {gains!r}")
-    for index in plant.GetJointActuatorIndices(arm):
-        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
+    # All actuators, filtered by instance: GetJointActuatorIndices(arm) is empty before
+    # Finalize, which left the arm without its PD.
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        if actuator.model_instance() == arm:
+            actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
 
 
 def make_station(

@@ -349,3 +349,39 @@ def test_station_demo_holds_the_pad_pressed_on_the_canopy():
     assert np.all(np.isfinite(x))
     assert_allclose(x[:9], scenario.q0, atol=2e-2)
     assert_allclose(x[9:], 0.0, atol=1e-2)
+
+
+@pytest.mark.parametrize(
+    "name, arm_model", [("free_motion_low", "puma560"), ("free_motion_panda", "panda")]
+)
+def test_arm_pd_gains_give_every_arm_actuator_the_plants_pd(name, arm_model):
+    """make_station(arm_pd_gains=...) (the bench's plant alone) puts the plant's implicit PD
+    on every arm actuator (it once set none: GetJointActuatorIndices of an instance is empty
+    before Finalize), and with zero torque it pulls every arm joint from 0.05 rad off its
+    desired state to within 0.04 (the PUMA's shoulder sags 0.025 rad under gravity at kp
+    2000 N m/rad; without the PD the joints would stay put on their friction or fall)."""
+    from mobile_osf.diagrams.run import build_scenario
+
+    station = make_station(build_scenario(name), arm_pd_gains=(2000.0, 100.0))
+    plant = station_plant(station)
+    arm = plant.GetModelInstanceByName(arm_model)
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(arm)]
+    assert len(actuators) == station.GetInputPort("arm_torque").size()
+    for actuator in actuators:
+        assert actuator.has_controller(), actuator.name()
+        gains = actuator.get_controller_gains()
+        assert (gains.p, gains.d) == (2000.0, 100.0)
+    context = station.CreateDefaultContext()
+    na = len(actuators)
+    target = plant.GetPositions(plant.GetMyContextFromRoot(context), arm) + 0.05
+    station.GetInputPort("arm_torque").FixValue(context, np.zeros(na))
+    station.GetInputPort("arm_desired_state").FixValue(
+        context, np.concatenate([target, np.zeros(na)])
+    )
+    base_port = station.GetInputPort("base_desired_state")
+    base = plant.GetPositions(plant.GetMyContextFromRoot(context))[: base_port.size() // 2]
+    base_port.FixValue(context, np.concatenate([base, np.zeros(base_port.size() // 2)]))
+    simulator = Simulator(station, context)
+    simulator.AdvanceTo(0.3)
+    q_end = plant.GetPositions(plant.GetMyContextFromRoot(simulator.get_context()), arm)
+    assert np.all(np.abs(q_end - target) < 0.04), q_end - target
