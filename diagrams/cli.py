@@ -658,6 +658,9 @@ def _bench_instructions(*, out_dir: str | Path, only: Sequence[str], quiet: bool
     except BenchError as e:
         print(f"{PROG}: bench: {_one_line(str(e))}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: bench: interrupted; nothing written", file=sys.stderr)
+        return 130
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "instructions.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -1150,7 +1153,7 @@ def make_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="instead: executed instructions per step (valgrind's callgrind) of the diagram "
         "and the plant alone, free_motion_low and polish_moving unless --only; "
-        "DIR/instructions.json; about 2 minutes per count",
+        "DIR/instructions.json; about 3 minutes a scenario",
     )
 
     p = commands.add_parser(

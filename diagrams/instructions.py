@@ -11,8 +11,8 @@ saves, the wall clock says what it costs.
 Each count runs in a child process under ``valgrind --tool=callgrind --instr-atstart=no``:
 the child builds the scenario and runs its warm-up uninstrumented, then waits; the parent
 switches instrumentation on (``callgrind_control -i on``), lets the child run the span,
-switches it off, and reads callgrind's ``totals:`` line. About 1-2 minutes per count on
-the 2-core machines (the interpreter and Drake start under valgrind). Needs valgrind
+switches it off, and reads callgrind's ``totals:`` line. About 90 s per count (3 minutes a
+scenario) on the 2-core machines (the interpreter and Drake start under valgrind). Needs valgrind
 (Debian: ``apt-get install valgrind``).
 """
 
@@ -44,12 +44,18 @@ SPAN_S = 0.3
 TIMEOUT_S = 1800.0
 
 
-def _wait_for(path: Path, process: subprocess.Popen, what: str) -> None:
+def _log_tail(log_path: Path) -> str:
+    lines = log_path.read_text(errors="replace").strip().splitlines() if log_path.exists() else []
+    return lines[-1] if lines else "no output"
+
+
+def _wait_for(path: Path, process: subprocess.Popen, what: str, log_path: Path) -> None:
     start = time.monotonic()
     while not path.exists():
         if process.poll() is not None:
             raise BenchError(
-                f"instructions: the child exited before {what} (rc {process.returncode})"
+                f"instructions: the child exited before {what} (rc {process.returncode}): "
+                f"{_log_tail(log_path)}"
             )
         if time.monotonic() - start > TIMEOUT_S:
             process.kill()
@@ -76,28 +82,47 @@ def count(name: str, target: str, *, warm_s: float | None = None, span_s: float 
         ]  # fmt: skip
         # A fixed hash seed: the same dict layouts, so the same count for the same build.
         env = {**os.environ, "PYTHONHASHSEED": "0"}
-        with subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env
-        ) as child:
-            _wait_for(sync / "ready", child, "the warm-up's end")
-            subprocess.run(["callgrind_control", "-i", "on", str(child.pid)], check=True,
-                           capture_output=True)  # fmt: skip
-            (sync / "go").touch()
-            _wait_for(sync / "done", child, "the span's end")
-            subprocess.run(["callgrind_control", "-i", "off", str(child.pid)], check=True,
-                           capture_output=True)  # fmt: skip
-            (sync / "exit").touch()
-            log, _ = child.communicate(timeout=TIMEOUT_S)
+        log_path = sync / "child.log"  # a file, not a pipe: a full pipe would stall the child
+        with open(log_path, "wb") as log:
+            child = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
+            try:
+                _wait_for(sync / "ready", child, "the warm-up's end", log_path)
+                subprocess.run(["callgrind_control", "-i", "on", str(child.pid)], check=True,
+                               capture_output=True)  # fmt: skip
+                (sync / "go").touch()
+                _wait_for(sync / "done", child, "the span's end", log_path)
+                subprocess.run(["callgrind_control", "-i", "off", str(child.pid)], check=True,
+                               capture_output=True)  # fmt: skip
+                (sync / "exit").touch()
+                child.wait(timeout=TIMEOUT_S)
+            except BaseException:
+                child.kill()  # never leave it waiting for a signal that will not come
+                child.wait()
+                raise
         if child.returncode != 0:
-            tail = log.decode(errors="replace").strip().splitlines()[-1:]
-            raise BenchError(f"instructions: the child failed (rc {child.returncode}): {tail}")
+            raise BenchError(
+                f"instructions: the child failed (rc {child.returncode}): {_log_tail(log_path)}"
+            )
         totals = [line for line in out.read_text().splitlines() if line.startswith("totals:")]
         if not totals:
             raise BenchError("instructions: callgrind wrote no totals line")
         return int(totals[-1].split()[1])
 
 
+def _await(path: Path, parent: int) -> None:
+    """Waits for the parent's signal file; if the parent is gone (killed: this process would
+    otherwise spin under valgrind for ever) or after TIMEOUT_S, removes the parent's
+    temporary folder and exits."""
+    start = time.monotonic()
+    while not path.exists():
+        if os.getppid() != parent or time.monotonic() - start > TIMEOUT_S:
+            shutil.rmtree(path.parent, ignore_errors=True)
+            sys.exit(3)
+        time.sleep(0.05)
+
+
 def _child(name: str, target: str, warm_s: float, span_s: float, sync: Path) -> None:
+    parent = os.getppid()
     experiment = make_experiment(build_scenario(name))
     from pydrake.systems.analysis import Simulator
 
@@ -115,12 +140,10 @@ def _child(name: str, target: str, warm_s: float, span_s: float, sync: Path) -> 
         start = warm_s + 0.02  # one untimed bit, as the bench's plant-alone runs
         simulator.AdvanceTo(start)
     (sync / "ready").touch()
-    while not (sync / "go").exists():
-        time.sleep(0.05)
+    _await(sync / "go", parent)
     simulator.AdvanceTo(start + span_s)
     (sync / "done").touch()
-    while not (sync / "exit").exists():
-        time.sleep(0.05)
+    _await(sync / "exit", parent)
 
 
 def measure(names: Sequence[str] = DEFAULT_NAMES, *, progress: bool = True) -> dict:
