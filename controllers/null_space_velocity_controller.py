@@ -172,6 +172,13 @@ class NullSpaceVelocityController(LeafSystem):
     so there is no direct feedthrough and they start at zero. If any input or the result
     is not finite, the command is zero and ``nonfinite`` is 1 for that tick. No speed
     cap here: the base servo caps speed and acceleration.
+
+    ``compiled`` (default :func:`~mobile_osf.controllers.compiled.compiled_default`): True
+    runs the ticks through ``osf_tick`` with the dynamically consistent inverse (every tick
+    of a run but the first) as one numba-compiled call
+    (:func:`~mobile_osf.controllers.tick_kernels.velocity_command`); every other path, and
+    False, runs the numpy :meth:`_update_reference` (the kernel matches it to 1e-12,
+    tests/test_null_space_velocity_controller.py).
     """
 
     DIAGNOSTICS = DIAGNOSTICS

@@ -334,10 +334,11 @@ class OsfTorqueController(LeafSystem):
     integral resets and those axes approach along the desired force at
     ``approach_speed_mps``, while moment axes hold the reference orientation.
 
-    ``compiled`` (default :func:`compiled_default`): True runs each tick's arithmetic, after
-    the Drake calls, in one numba-compiled function (:func:`osf_kernel.tick`); False runs
-    the numpy reference (:meth:`_update_reference`), which defines the law. Both give the
-    same outputs and state to rounding (tests/test_osf_kernel.py).
+    ``compiled`` (default :func:`~mobile_osf.controllers.compiled.compiled_default`): True
+    runs each tick's arithmetic, after the Drake calls, in one numba-compiled function
+    (:func:`osf_kernel.tick`); False runs the numpy reference (:meth:`_update_reference`),
+    which defines the law. Both give the same outputs and state to rounding
+    (tests/test_osf_kernel.py).
     """
 
     def __init__(
