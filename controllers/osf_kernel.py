@@ -1261,15 +1261,36 @@ def tick(
         gamma[i] = Gamma[i]
 
 
+def recompile(functions) -> None:
+    """Recompiles each compiled function of ``functions`` afresh (numba's recompile also
+    empties its cache index, so its next call compiles and caches it again)."""
+    for function in functions:
+        if hasattr(function, "recompile"):
+            function.recompile()
+
+
+def any_cold(functions, recompiled: bool) -> bool:
+    """True when the next call of one of ``functions`` will compile it: not loaded in this
+    process, and no cache index on disk, one that this process just emptied (``recompiled``
+    by a staleness guard) or no cache at all (an uncached kernel). False for plain Python
+    functions (NUMBA_DISABLE_JIT)."""
+    for function in functions:
+        if getattr(function, "signatures", None) or not hasattr(function, "recompile"):
+            continue
+        if recompiled or function.__name__ in _uncached:
+            return True
+        try:
+            if not os.path.exists(function._cache._cache_file._index_path):
+                return True
+        except AttributeError:
+            return True
+    return False
+
+
 def cache_is_cold() -> bool:
-    """True when the next call of :func:`tick` will compile it (not loaded in this process
-    and no cache index on disk): a caller can say so before the ~10 s it takes."""
-    if getattr(tick, "signatures", None):
-        return False
-    try:
-        return not os.path.exists(tick._cache._cache_file._index_path)
-    except AttributeError:  # an uncached or non-numba kernel (NUMBA_DISABLE_JIT)
-        return bool(_uncached)
+    """True when the next call of :func:`tick` will compile it: a caller can say so before
+    the ~10 s it takes."""
+    return any_cold((tick,), _RECOMPILED)
 
 
 # numba's cache is keyed on this file alone: constants imported from layouts.py are frozen
@@ -1292,11 +1313,9 @@ def _recompile_if_stale() -> bool:
     """Recompiles the kernel if its cached constants are not the layouts' (True if so)."""
     if tuple(_frozen_layout()) == _LAYOUT:
         return False
-    for function in (_frozen_layout, inputs_finite, _orientation_error, _cholesky_solve,
-                     _symmetric_eigh, _indices, tick):  # fmt: skip
-        if hasattr(function, "recompile"):
-            function.recompile()
+    recompile((_frozen_layout, inputs_finite, _orientation_error, _cholesky_solve,
+               _symmetric_eigh, _indices, tick))  # fmt: skip
     return True
 
 
-_recompile_if_stale()
+_RECOMPILED = _recompile_if_stale()

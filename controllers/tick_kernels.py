@@ -20,13 +20,12 @@ bit differently.
 
 import inspect
 import math
-import os
 import zlib
 
 import numpy as np
 
 from mobile_osf.controllers import osf_kernel
-from mobile_osf.controllers.osf_kernel import _jit, _orientation_error, _uncached
+from mobile_osf.controllers.osf_kernel import _jit, _orientation_error
 
 # --- ForceSensor ------------------------------------------------------------------------
 
@@ -218,7 +217,7 @@ def velocity_command(state, task, posture, tick, params, out_dq, out_diagnostics
     for i in range(3):
         dx_full[3 + i] = task[v_at + 3 + i] - kp_p * e_p[i]
     # Omega's blocks R_WF diag(mask) R_WF^T, applied to dx_full.
-    tool_frame = task[int(params[_V_TASK_TOOL])] > 0.5
+    R_WF = R_WT if task[int(params[_V_TASK_TOOL])] > 0.5 else np.eye(3)
     m_at = int(params[_V_TASK_MOTION])
     dx = np.empty(6)
     for block in range(2):
@@ -226,14 +225,12 @@ def velocity_command(state, task, posture, tick, params, out_dq, out_diagnostics
         for k in range(3):
             s = 0.0
             for i in range(3):
-                R_ik = R_WT[i, k] if tool_frame else (1.0 if i == k else 0.0)
-                s += R_ik * dx_full[3 * block + i]
+                s += R_WF[i, k] * dx_full[3 * block + i]
             local[k] = task[m_at + 3 * block + k] * s
         for i in range(3):
             s = 0.0
             for k in range(3):
-                R_ik = R_WT[i, k] if tool_frame else (1.0 if i == k else 0.0)
-                s += R_ik * local[k]
+                s += R_WF[i, k] * local[k]
             dx[3 * block + i] = s
     # dq = Jbar dx + N dq0, dq0 = (k > 0) v_d - k (q - q_d).
     jbar_at, n_at, q_at = int(params[_V_TICK_JBAR]), int(params[_V_TICK_N]), int(params[_V_TICK_Q])
@@ -278,9 +275,7 @@ def _recompile_if_stale() -> bool:
     """Recompiles the kernels if their copy of osf_kernel's code is stale (True if so)."""
     if _frozen_callee() == _CALLEE:
         return False
-    for function in (_frozen_callee, _all_finite, sensor_sample, velocity_command):
-        if hasattr(function, "recompile"):
-            function.recompile()
+    osf_kernel.recompile((_frozen_callee, _all_finite, sensor_sample, velocity_command))
     return True
 
 
@@ -288,18 +283,5 @@ _RECOMPILED = _recompile_if_stale()
 
 
 def cache_is_cold() -> bool:
-    """True when the next sample or velocity tick will compile its kernel (not loaded in
-    this process, and no cache on disk or one just invalidated by _recompile_if_stale)."""
-    for function in (sensor_sample, velocity_command):
-        if getattr(function, "signatures", None):
-            continue
-        if not hasattr(function, "recompile"):  # NUMBA_DISABLE_JIT: plain Python
-            continue
-        if _RECOMPILED or function.__name__ in _uncached:
-            return True
-        try:
-            if not os.path.exists(function._cache._cache_file._index_path):
-                return True
-        except AttributeError:
-            return True
-    return False
+    """True when the next sample or velocity tick will compile its kernel."""
+    return osf_kernel.any_cold((sensor_sample, velocity_command), _RECOMPILED)
