@@ -20,7 +20,6 @@ from mobile_osf.controllers.checks import Config, rng
 from mobile_osf.controllers.friction import (
     PUMA560_FRICTION,
     SPREAD,
-    VISCOUS_NMS,
     FrictionModelConfig,
     FrictionTable,
     friction_torque,
@@ -81,13 +80,19 @@ class ArmFrictionConfig(Config, prefix="arm_friction"):
         return mismatch_factors(self.seed, self.mismatch_spread, num_joints)
 
 
-def _arm_torque(v_arm: np.ndarray, model: FrictionModelConfig, factors: np.ndarray) -> np.ndarray:
-    """What JointFriction applies on the arm joints (6, N m) on top of the SDF damping:
-    ``factors`` times the Coulomb/breakaway law, plus ``-(factors - 1) B G^2 v``, so that
-    with the plant's own damping the arm's viscous friction is ``factors`` B G^2."""
+def _arm_torque(
+    v_arm: np.ndarray,
+    model: FrictionModelConfig,
+    factors: np.ndarray,
+    table: FrictionTable = PUMA560_FRICTION,
+) -> np.ndarray:
+    """What JointFriction applies on the arm joints (N m) on top of the SDF damping:
+    ``factors`` times ``table``'s Coulomb/breakaway law, plus ``-(factors - 1) B G^2 v``
+    (the table's viscous friction), so that with the plant's own damping the arm's viscous
+    friction is ``factors`` B G^2."""
     v = np.asarray(v_arm, dtype=np.float64)
-    tau = friction_torque(v, model, factors=factors, include_viscous=False)
-    return tau - (factors - 1.0) * VISCOUS_NMS * v
+    tau = friction_torque(v, model, factors=factors, include_viscous=False, table=table)
+    return tau - (factors - 1.0) * table.viscous_Nms * v
 
 
 class JointFriction(Diagram):
