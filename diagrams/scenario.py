@@ -165,6 +165,48 @@ class MetricsConfig(Config, prefix="metrics"):
     switch_settle_s: float = rng(0.5, low=0, high=MAX_DURATION_S, unit="s")
 
 
+# The finest contact meshes a run may ask for: the dome at 1 cm is about 130 000
+# tetrahedra (each halving of the hint quadruples them), the pad at 2 mm about 160 edges
+# around its rim.
+MIN_SCENE_RESOLUTION_M = 0.01
+MIN_TOOL_RESOLUTION_M = 0.002
+
+
+@dataclass(kw_only=True)
+class ContactMeshConfig(Config, prefix="contact_mesh"):
+    """The resolution of the hydroelastic contact meshes, over the model files' (README,
+    "Contact meshes"): a convergence check, or a cheaper contact, without editing a
+    model."""
+
+    # Mesh resolution hint of the scene's compliant geometry (the canopy's dome: 0.1 m in
+    # canopy.sdf; the table's box mesh does not depend on it), m: 0 (the default) keeps the
+    # model file's, else in [0.01, 1]. Drake refines the dome's mesh in levels: each
+    # halving of the hint gives four times the tetrahedra and about twice the polygons of
+    # the pad's contact surface.
+    scene_resolution_hint_m: float = rng(
+        0.0, low=0, high=1, unit="m (0: the model file's, else at least 0.01)"
+    )
+    # Mesh resolution hint of the tool's rigid hydroelastic geometry (the pad: 0.02 m in
+    # polishing_tool.sdf), m: 0 (the default) keeps the model file's, else in [0.002, 0.1].
+    tool_resolution_hint_m: float = rng(
+        0.0, low=0, high=0.1, unit="m (0: the model file's, else at least 0.002)"
+    )
+
+    def _cross_checks(self) -> None:
+        """A hint is 0 or within the mesh sizes a run can afford."""
+        for name, low in (
+            ("scene_resolution_hint_m", MIN_SCENE_RESOLUTION_M),
+            ("tool_resolution_hint_m", MIN_TOOL_RESOLUTION_M),
+        ):
+            value = getattr(self, name)
+            if 0 < value < low:
+                high = 1 if name.startswith("scene") else 0.1
+                raise ValueError(
+                    f"{name} must be 0 (the model file's) or in [{low:g}, {high:g}] m, "
+                    f"got {value!r}"
+                )
+
+
 ALLOWED_APPROXIMATIONS = ("lagged", "sap", "similar")
 ALLOWED_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
 ALLOWED_SURFACES = ("polygon", "triangle")
@@ -224,6 +266,8 @@ class Scenario(Config):
     # MultibodyPlant settings (ranges: PLANT_RANGES); time_step in (0, 1e-3] s, a discrete
     # approximation that honours PD actuators (lagged, sap or similar).
     plant: MultibodyPlantConfig = struct(_default_plant_config, **PLANT_RANGES)
+    # The hydroelastic contact meshes' resolution (0: the model files').
+    contact_mesh: ContactMeshConfig = field(default_factory=ContactMeshConfig)
     # Environment: "canopy", "table" or "empty".
     scene: str = rng("canopy", choices=tuple(SCENES))
     # Initial positions, one per joint of the robot (the PUMA's [x m, y m, theta rad, q1..q6

@@ -10,7 +10,10 @@ from pydrake.geometry import (
     Meshcat,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
+    ProximityProperties,
     Role,
+    RoleAssign,
+    SceneGraph,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
@@ -131,6 +134,30 @@ def _configure_arm_actuators(
             actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
 
 
+def set_resolution_hint(
+    plant: MultibodyPlant, scene_graph: SceneGraph, instances: list, hint_m: float
+) -> int:
+    """Replaces the hydroelastic mesh resolution hint of every collision geometry of the
+    model ``instances`` that declares one (before Finalize; the hydroelastic mesh is
+    rebuilt from the new hint). Returns how many geometries changed; ``hint_m`` 0 changes
+    none (the model files' hints stay)."""
+    if hint_m == 0:
+        return 0
+    inspector = scene_graph.model_inspector()
+    changed = 0
+    for instance in instances:
+        for body_index in plant.GetBodyIndices(instance):
+            for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
+                old = inspector.GetProximityProperties(geometry)
+                if old is None or not old.HasProperty("hydroelastic", "resolution_hint"):
+                    continue
+                new = ProximityProperties(old)
+                new.UpdateProperty("hydroelastic", "resolution_hint", float(hint_m))
+                scene_graph.AssignRole(plant.get_source_id(), geometry, new, RoleAssign.kReplace)
+                changed += 1
+    return changed
+
+
 def make_station(
     scenario: Scenario,
     meshcat: Meshcat | None = None,
@@ -167,7 +194,10 @@ def make_station(
     parser = Parser(plant)
     description = scenario_robot(scenario)
     robot = models.add_robot(plant, parser, description)
-    parser.AddModels(url=models.SCENES[scenario.scene])
+    scene = parser.AddModels(url=models.SCENES[scenario.scene])
+    meshes = scenario.contact_mesh
+    set_resolution_hint(plant, scene_graph, scene, meshes.scene_resolution_hint_m)
+    set_resolution_hint(plant, scene_graph, [robot.tool], meshes.tool_resolution_hint_m)
     torque_base = scenario.base_actuator.mode == "torque"
     if not torque_base:
         _configure_base_actuators(plant, robot.base, scenario, description)

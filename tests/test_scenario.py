@@ -218,3 +218,27 @@ def test_builders_refuse_an_invalid_scenario_object():
     bad_step.plant.time_step = math.inf
     with pytest.raises(ScenarioError, match=r"plant\.time_step"):
         validate_scenario(bad_step)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (
+            "contact_mesh: {scene_resolution_hint_m: 0.005}",
+            r"^contact_mesh\.scene_resolution_hint_m must be 0 \(the model file's\) or in "
+            r"\[0\.01, 1\] m, got 0\.005$",
+        ),
+        (
+            "contact_mesh: {tool_resolution_hint_m: 0.001}",
+            r"^contact_mesh\.tool_resolution_hint_m must be 0 \(the model file's\) or in "
+            r"\[0\.002, 0\.1\] m, got 0\.001$",
+        ),
+        ("contact_mesh: {scene_resolution_hint_m: -0.1}", r"^contact_mesh\.scene_resolution"),
+        ("contact_mesh: {tool_resolution_hint_m: 0.2}", r"^contact_mesh\.tool_resolution"),
+    ],
+)
+def test_contact_mesh_hints_are_zero_or_an_affordable_size(data, message):
+    """A mesh hint is 0 (the model file's) or a size a run can afford: a hint below the
+    floor (a dome of millions of tetrahedra) is refused naming the field and both ranges."""
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(data=data)

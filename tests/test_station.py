@@ -17,7 +17,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import PortDataType
 
 from mobile_osf import models
-from mobile_osf.diagrams.scenario import DEFAULT_Q0, ControllerModelConfig, Scenario
+from mobile_osf.diagrams.scenario import (
+    DEFAULT_Q0,
+    ContactMeshConfig,
+    ControllerModelConfig,
+    Scenario,
+)
 from mobile_osf.diagrams.station import (
     make_controller_plant,
     make_station,
@@ -385,3 +390,51 @@ def test_arm_pd_gains_give_every_arm_actuator_the_plants_pd(name, arm_model):
     simulator.AdvanceTo(0.3)
     q_end = plant.GetPositions(plant.GetMyContextFromRoot(simulator.get_context()), arm)
     assert np.all(np.abs(q_end - target) < 0.04), q_end - target
+
+
+# --- Contact meshes. ---------------------------------------------------------------------
+
+
+def _hydroelastic_meshes(scenario: Scenario) -> dict[str, tuple[float, int]]:
+    """Per collision geometry with a resolution hint: (its hint, its hydroelastic mesh's
+    element count: tetrahedra of a compliant mesh, triangles of a rigid one)."""
+    station = make_station(scenario)
+    inspector = station.GetSubsystemByName("scene_graph").model_inspector()
+    out = {}
+    for geometry in inspector.GetAllGeometryIds():
+        props = inspector.GetProximityProperties(geometry)
+        if props is None or not props.HasProperty("hydroelastic", "resolution_hint"):
+            continue
+        mesh = inspector.maybe_get_hydroelastic_mesh(geometry)
+        size = mesh.num_elements() if hasattr(mesh, "num_elements") else mesh.num_triangles()
+        out[inspector.GetName(geometry)] = (
+            props.GetProperty("hydroelastic", "resolution_hint"),
+            size,
+        )
+    return out
+
+
+def test_contact_mesh_hints_rebuild_the_scenes_and_the_tools_meshes():
+    """contact_mesh's hints replace the model files' (0 keeps them: the dome's 0.1 m, the
+    pad's 0.02 m) and the hydroelastic meshes are rebuilt from them: half the dome's hint,
+    one more refinement level, four times the tetrahedra; a coarser pad, fewer triangles;
+    each hint touches only its own geometry. The table's box mesh does not depend on its
+    hint (Drake meshes a compliant box the same whatever the hint)."""
+    dome, pad = "canopy::dome", "polishing_tool::pad"
+    model = _hydroelastic_meshes(Scenario())
+    assert model[dome][0] == 0.1 and model[pad][0] == 0.02
+    finer = _hydroelastic_meshes(
+        Scenario(contact_mesh=ContactMeshConfig(scene_resolution_hint_m=0.05))
+    )
+    assert finer[dome] == (0.05, 4 * model[dome][1])
+    assert finer[pad] == model[pad]
+    coarse_pad = _hydroelastic_meshes(
+        Scenario(contact_mesh=ContactMeshConfig(tool_resolution_hint_m=0.04))
+    )
+    assert coarse_pad[pad][0] == 0.04 and coarse_pad[pad][1] < model[pad][1]
+    assert coarse_pad[dome] == model[dome]
+    table = _hydroelastic_meshes(Scenario(scene="table"))
+    table_fine = _hydroelastic_meshes(
+        Scenario(scene="table", contact_mesh=ContactMeshConfig(scene_resolution_hint_m=0.02))
+    )
+    assert table_fine["table::top"] == (0.02, table["table::top"][1])
