@@ -66,6 +66,9 @@ class BenchSettings:
     ticks: int = 2000
     # True for the short CI run (its figures are not the ones to quote).
     quick: bool = False
+    # `--set KEY=VALUE` overrides applied to every benched scenario (and the start-up
+    # run), as `mobile-osf run --set` applies them: a setting's cost, e.g. a contact mesh.
+    overrides: tuple[str, ...] = ()
 
     def validate(self) -> "BenchSettings":
         """Raises ValueError naming the first field out of range; returns self."""
@@ -171,13 +174,15 @@ _STARTUP_CHILD = """
 import os, sys, time
 from mobile_osf.diagrams.experiment import make_experiment, resolve_initial_configuration
 from mobile_osf.diagrams.run import build_scenario, simulate
-scenario = resolve_initial_configuration(build_scenario(sys.argv[1], duration_s=0.001))
+scenario = resolve_initial_configuration(
+    build_scenario(sys.argv[1], overrides=sys.argv[2:], duration_s=0.001)
+)
 simulate(make_experiment(scenario))
 print(time.time() - float(os.environ["MOBILE_OSF_T0"]))
 """
 
 
-def measure_startup(name: str = STARTUP_SCENARIO) -> dict:
+def measure_startup(name: str = STARTUP_SCENARIO, overrides: Sequence[str] = ()) -> dict:
     """Seconds from starting a process to its first simulated step of ``name``: ``cold``
     with an empty compilation cache (numba's, in a fresh NUMBA_CACHE_DIR: the first run
     after an install), then ``warm`` (the same cache, now filled: every later run), and
@@ -189,7 +194,7 @@ def measure_startup(name: str = STARTUP_SCENARIO) -> dict:
         for label in ("cold", "warm"):
             env = {**os.environ, "NUMBA_CACHE_DIR": cache, "MOBILE_OSF_T0": repr(time.time())}
             result = subprocess.run(
-                [sys.executable, "-c", _STARTUP_CHILD, name],
+                [sys.executable, "-c", _STARTUP_CHILD, name, *overrides],
                 capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL,
             )  # fmt: skip
             if result.returncode != 0:
@@ -440,7 +445,7 @@ def step_breakdown(name: str, settings: BenchSettings) -> dict[str, float]:
     diagram runs the timed span, and the rest: the plant, Drake's framework and the logs.
     This is the profile that explains diagram_over_plant."""
     with _timed_callbacks() as totals:
-        experiment = make_experiment(build_scenario(name))
+        experiment = make_experiment(build_scenario(name, overrides=settings.overrides))
         simulator = Simulator(experiment.diagram)
         initialize_context(experiment, simulator.get_mutable_context())
         simulator.Initialize()
@@ -465,7 +470,7 @@ def _timed_advance(simulator: Simulator, until_s: float) -> float:
 def measure_scenario(name: str, settings: BenchSettings) -> dict:
     """Every per-scenario figure for ``name``, in this process."""
     settings.validate()
-    experiment = make_experiment(build_scenario(name))
+    experiment = make_experiment(build_scenario(name, overrides=settings.overrides))
     simulator = Simulator(experiment.diagram)
     initialize_context(experiment, simulator.get_mutable_context())
     simulator.Initialize()
@@ -524,6 +529,8 @@ def _run_child(name: str, settings: BenchSettings) -> dict:
     ]  # fmt: skip
     if settings.quick:
         command.append("--quick")
+    for text in settings.overrides:
+        command += ["--set", text]
     result = subprocess.run(command, capture_output=True, text=True, stdin=subprocess.DEVNULL)
     if result.returncode != 0:
         tail = " | ".join(result.stderr.strip().splitlines()[-3:])
@@ -613,6 +620,7 @@ def format_report(result: dict) -> str:
         f"({m['cpus_usable']} usable); Python {m['python']}, drake {m['drake']}, "
         f"numpy {m['numpy']}" + (f"; load {load[0]:.2f}" if load else ""),
         f"date: {result['date']}",
+        *([f"settings: --set {' --set '.join(s['overrides'])}"] if s.get("overrides") else []),
         "",
         f"{'scenario':<18} {'RTF':>6}  {'target':<12} {'diag/plant':>10}  {'target':<13} "
         f"{'contact N start > diag / plant':>30}  {'RSS MiB':>7}  {'target'}",
@@ -707,7 +715,8 @@ def run_bench(
     settings.validate()
     names = list(dict.fromkeys(names)) or batch_scenario_names()
     for name in names:
-        build_scenario(name)  # an unknown name fails here, before anything runs
+        # An unknown name or a bad --set fails here, before anything runs.
+        build_scenario(name, overrides=settings.overrides)
     records = []
     for i, name in enumerate(names, 1):
         start = time.perf_counter()
@@ -722,7 +731,7 @@ def run_bench(
             )
     if progress:
         print("bench: start-up (cold cache, then warm) ...", file=sys.stderr, flush=True)
-    startup = measure_startup()
+    startup = measure_startup(overrides=settings.overrides)
     result = merge(records, settings, startup=startup)
     if out_dir is not None:
         out = Path(out_dir)
@@ -745,6 +754,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--span", type=float, default=None, metavar="S")
     parser.add_argument("--repeats", type=int, default=None, metavar="N")
     parser.add_argument("--ticks", type=int, default=None, metavar="N")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args(argv)
     settings = QUICK_SETTINGS if args.quick else DEFAULT_SETTINGS
     overrides = {
@@ -757,7 +767,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         if v is not None
     }
-    settings = replace(settings, **overrides).validate()
+    settings = replace(settings, **overrides, overrides=tuple(args.set)).validate()
     if args.one is not None:
         record = measure_scenario(args.one, settings)
         result = record if args.json else merge([record], settings)

@@ -21,6 +21,7 @@ import shutil
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import NoReturn
 
@@ -610,16 +611,18 @@ def bench(
     only: Sequence[str] = (),
     quiet: bool = False,
     instructions: bool = False,
+    overrides: Sequence[str] = (),
 ) -> int:
     """``mobile-osf bench``: speed of each scenario and cost of each system, printed and
     written to ``out_dir/bench.json``; ``quick`` is the short CI run. ``instructions``:
     instead, executed instructions per step (callgrind) of the diagram and the plant alone,
-    written to ``out_dir/instructions.json``."""
+    written to ``out_dir/instructions.json``. ``overrides`` (``--set``) apply to every
+    benched scenario."""
     if instructions:
         if quick:
             with _checking_input():
                 raise ValueError("--quick does not apply to --instructions (its span is fixed)")
-        return _bench_instructions(out_dir=out_dir, only=only, quiet=quiet)
+        return _bench_instructions(out_dir=out_dir, only=only, quiet=quiet, overrides=overrides)
     from mobile_osf.diagrams.bench import (
         DEFAULT_SETTINGS,
         QUICK_SETTINGS,
@@ -631,9 +634,9 @@ def bench(
     with _checking_input():
         names = list(dict.fromkeys(only)) if only else batch_scenario_names()
         for n in names:
-            build_scenario(n)
+            build_scenario(n, overrides=overrides)
         _check_out_folder(out_dir)
-    settings = QUICK_SETTINGS if quick else DEFAULT_SETTINGS
+    settings = replace(QUICK_SETTINGS if quick else DEFAULT_SETTINGS, overrides=tuple(overrides))
     try:
         result = run_bench(names=names, settings=settings, out_dir=out_dir, progress=not quiet)
     except BenchError as e:
@@ -644,17 +647,19 @@ def bench(
     return 0
 
 
-def _bench_instructions(*, out_dir: str | Path, only: Sequence[str], quiet: bool) -> int:
+def _bench_instructions(
+    *, out_dir: str | Path, only: Sequence[str], quiet: bool, overrides: Sequence[str] = ()
+) -> int:
     from mobile_osf.diagrams.bench import BenchError
     from mobile_osf.diagrams.instructions import DEFAULT_NAMES, format_table, measure
 
     with _checking_input():
         names = list(dict.fromkeys(only)) if only else list(DEFAULT_NAMES)
         for n in names:
-            build_scenario(n)
+            build_scenario(n, overrides=overrides)
         _check_out_folder(out_dir)
     try:
-        result = measure(names, progress=not quiet)
+        result = measure(names, progress=not quiet, overrides=overrides)
     except BenchError as e:
         print(f"{PROG}: bench: {_one_line(str(e))}", file=sys.stderr)
         return 1
@@ -1147,6 +1152,15 @@ def make_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="measure only these scenarios (repeatable)",
     )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="overrides",
+        help="override one field of every benched scenario, as run's --set (repeatable): "
+        "what a setting costs",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument(
         "--instructions",
@@ -1316,6 +1330,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 only=args.only,
                 quiet=args.quiet,
                 instructions=args.instructions,
+                overrides=args.overrides,
             )
         if args.command == "sweep":
             return sweep(

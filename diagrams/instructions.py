@@ -63,9 +63,17 @@ def _wait_for(path: Path, process: subprocess.Popen, what: str, log_path: Path) 
         time.sleep(0.2)
 
 
-def count(name: str, target: str, *, warm_s: float | None = None, span_s: float = SPAN_S) -> int:
-    """Instructions executed over ``span_s`` of scenario ``name`` after ``warm_s`` (default
-    by :data:`WARM_S`), for ``target`` in :data:`TARGETS`."""
+def count(
+    name: str,
+    target: str,
+    *,
+    warm_s: float | None = None,
+    span_s: float = SPAN_S,
+    overrides: Sequence[str] = (),
+) -> int:
+    """Instructions executed over ``span_s`` of scenario ``name`` (with the ``--set``
+    ``overrides``) after ``warm_s`` (default by :data:`WARM_S`), for ``target`` in
+    :data:`TARGETS`."""
     if target not in TARGETS:
         raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
     for tool in ("valgrind", "callgrind_control"):
@@ -78,7 +86,7 @@ def count(name: str, target: str, *, warm_s: float | None = None, span_s: float 
         command = [
             "valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={out}",
             sys.executable, "-m", "mobile_osf.diagrams.instructions", "--child", name, target,
-            str(warm), str(span_s), str(sync),
+            str(warm), str(span_s), str(sync), *overrides,
         ]  # fmt: skip
         # A fixed hash seed: the same dict layouts, so the same count for the same build.
         env = {**os.environ, "PYTHONHASHSEED": "0"}
@@ -121,9 +129,11 @@ def _await(path: Path, parent: int) -> None:
         time.sleep(0.05)
 
 
-def _child(name: str, target: str, warm_s: float, span_s: float, sync: Path) -> None:
+def _child(
+    name: str, target: str, warm_s: float, span_s: float, sync: Path, overrides: Sequence[str]
+) -> None:
     parent = os.getppid()
-    experiment = make_experiment(build_scenario(name))
+    experiment = make_experiment(build_scenario(name, overrides=overrides))
     from pydrake.systems.analysis import Simulator
 
     simulator = Simulator(experiment.diagram)
@@ -146,18 +156,23 @@ def _child(name: str, target: str, warm_s: float, span_s: float, sync: Path) -> 
     _await(sync / "exit", parent)
 
 
-def measure(names: Sequence[str] = DEFAULT_NAMES, *, progress: bool = True) -> dict:
-    """Per scenario: instructions per step of the diagram and of the plant alone, and their
-    ratio."""
+def measure(
+    names: Sequence[str] = DEFAULT_NAMES, *, progress: bool = True, overrides: Sequence[str] = ()
+) -> dict:
+    """Per scenario (with the ``--set`` ``overrides``): instructions per step of the diagram
+    and of the plant alone, and their ratio."""
     result = {}
     for name in names:
-        step_s = build_scenario(name).plant.time_step
+        step_s = build_scenario(name, overrides=overrides).plant.time_step
         record = {}
         for target in TARGETS:
             if progress:
                 print(f"instructions: {name} {target} ...", file=sys.stderr, flush=True)
-            record[f"{target}_per_step"] = count(name, target) / (SPAN_S / step_s)
+            record[f"{target}_per_step"] = count(name, target, overrides=overrides) / (
+                SPAN_S / step_s
+            )
         record["diagram_over_plant"] = record["diagram_per_step"] / record["plant_per_step"]
+        record["overrides"] = list(overrides)
         result[name] = record
     return result
 
@@ -167,6 +182,9 @@ def format_table(result: dict) -> str:
         f"executed instructions per step (callgrind, {SPAN_S:g} s after the warm-up)",
         f"{'scenario':24s} {'diagram':>12s} {'plant alone':>12s} {'ratio':>7s}",
     ]
+    settings = {tuple(r.get("overrides", ())) for r in result.values()}
+    if settings and settings != {()}:
+        lines[1:1] = [f"settings: --set {' --set '.join(o)}" for o in settings]
     for name, r in result.items():
         lines.append(
             f"{name:24s} {r['diagram_per_step'] / 1e6:10.3f} M {r['plant_per_step'] / 1e6:10.3f} M"
@@ -177,14 +195,17 @@ def format_table(result: dict) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mobile_osf.diagrams.instructions")
-    parser.add_argument("--child", nargs=5, metavar=("NAME", "TARGET", "WARM", "SPAN", "SYNC"))
+    parser.add_argument(
+        "--child", nargs="+", metavar="ARG", help="NAME TARGET WARM SPAN SYNC [KEY=VALUE ...]"
+    )
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("names", nargs="*")
     args = parser.parse_args(argv)
     if args.child:
-        name, target, warm, span, sync = args.child
-        _child(name, target, float(warm), float(span), Path(sync))
+        name, target, warm, span, sync, *overrides = args.child
+        _child(name, target, float(warm), float(span), Path(sync), overrides)
         return 0
-    result = measure(args.names or DEFAULT_NAMES)
+    result = measure(args.names or DEFAULT_NAMES, overrides=args.set)
     print(format_table(result))
     print(json.dumps(result, indent=2))
     return 0

@@ -17,6 +17,9 @@ from mobile_osf.diagrams.run import build_scenario
 
 # One free-motion scenario (no contact) and one in contact, to keep the test short.
 NAMES = ("free_motion_low", "polish_stationary")
+# A setting applied to both (bench --set): a finer pad mesh, so the contact scenario's
+# bench.json shows whether its process ran with it (more contact faces).
+FINE_PAD = "contact_mesh.tool_resolution_hint_m=0.01"
 
 
 def positive(value) -> bool:
@@ -26,7 +29,9 @@ def positive(value) -> bool:
 @pytest.fixture(scope="module")
 def quick_bench(tmp_path_factory) -> tuple[subprocess.CompletedProcess, dict]:
     out = tmp_path_factory.mktemp("bench")
-    result = cli("bench", "--quick", "--quiet", "--out", str(out), "--only", *NAMES)
+    result = cli(
+        "bench", "--quick", "--quiet", "--out", str(out), "--only", *NAMES, "--set", FINE_PAD
+    )  # fmt: skip
     assert result.returncode == 0, result.stderr
     return result, json.loads((out / "bench.json").read_text())
 
@@ -85,6 +90,34 @@ def test_plant_alone_presses_the_same_contact(quick_bench):
     assert set(data["contact_force_N"]["free_motion_low"].values()) == {0.0}
 
 
+def test_bench_set_reaches_each_scenarios_process(quick_bench):
+    """bench --set applies to the scenario each measuring process builds: with the finer
+    pad the contact at the end of the warm-up has far more faces than the model file's pad
+    gives at the same time of the same run (about 1.8 times: 0.01 against 0.02 m), and
+    bench.json and the printed table name the setting."""
+    from pydrake.systems.analysis import Simulator
+
+    from mobile_osf.diagrams.experiment import initialize_context
+    from mobile_osf.diagrams.station import contact_summary
+
+    result, data = quick_bench
+    assert data["settings"]["overrides"] == [FINE_PAD]
+    assert f"settings: --set {FINE_PAD}" in result.stdout
+    experiment = make_experiment(build_scenario("polish_stationary"))
+    simulator = Simulator(experiment.diagram)
+    initialize_context(experiment, simulator.get_mutable_context())
+    simulator.AdvanceTo(data["settings"]["warm_s"])
+    plant = experiment.plant
+    _, faces_model_pad, _ = contact_summary(
+        plant, plant.GetMyContextFromRoot(simulator.get_context())
+    )
+    faces_fine_pad = data["by_scenario"]["polish_stationary"]["contact_faces"]["start"]
+    assert faces_model_pad > 10 and faces_fine_pad > 1.4 * faces_model_pad, (
+        faces_fine_pad,
+        faces_model_pad,
+    )
+
+
 def test_bench_times_the_update_callback_each_system_registered():
     """update_callback finds the method given to DeclarePeriodicDiscreteUpdateEvent, for
     every system of either hardware profile."""
@@ -103,11 +136,25 @@ def test_bench_times_the_update_callback_each_system_registered():
     assert found == set(SYSTEMS)
 
 
-def test_bench_rejects_an_unknown_scenario_on_one_line(tmp_path):
-    """Bad input: exit 2, one line, nothing written."""
-    result = cli("bench", "--quick", "--out", str(tmp_path / "b"), "--only", "nope")
-    assert result.returncode == 2
-    assert result.stderr.count("\n") == 1 and "unknown scenario 'nope'" in result.stderr
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("--only", "nope"), "unknown scenario 'nope'"),
+        (
+            ("--only", "polish_moving", "--set", "contact_mesh.scene_resolution_hint_m=2"),
+            "contact_mesh.scene_resolution_hint_m must be in [0, 1] m (0: the model file's, "
+            "else at least 0.01), got 2.0",
+        ),
+        (("--instructions", "--set", "gains.wn=-1"), "gains.wn"),
+    ],
+)
+def test_bench_rejects_bad_input_on_one_line(tmp_path, args, message):
+    """Bad input (an unknown scenario, a --set out of range, for the timing and the
+    instruction bench alike): exit 2, one line naming it, nothing written."""
+    result = cli("bench", "--quick" if "--instructions" not in args else "--quiet",
+                 "--out", str(tmp_path / "b"), *args)  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count("\n") == 1 and message in result.stderr, result.stderr
     assert not (tmp_path / "b").exists()
 
 
