@@ -105,11 +105,14 @@ def paired_differences(plan: StudyPlan, rows: list[dict], scenario: str, metrics
     """Per variant after the first (the reference) and grid point of ``scenario``: per
     metric the mean and sample standard deviation over the seeds of (variant - reference),
     each seed's run against the reference's run of the same seed and point (both ended ok
-    with a value). The seeds' noise is common to both runs of a pair, so a difference
-    smaller than the table's spread can still be consistent across seeds. Returns
-    [(variant, point, {metric: (mean, std, n)})]; empty without two variants and seeds."""
+    with a value), and the reference's mean over those seeds. The seeds' noise is common to
+    both runs of a pair, so a difference smaller than the table's spread can still be
+    consistent across seeds; with one seed it is that one pair's difference (no spread: a
+    convergence check on one draw of the noise). Returns
+    [(variant, point, {metric: (mean, std, n, reference_mean)})]; empty without two
+    variants."""
     variants = list(plan.variants)
-    if len(variants) < 2 or plan.seeds < 2:
+    if len(variants) < 2:
         return []
     by = {
         (r["variant"], json.dumps(r["point"], sort_keys=True), r["seed"]): r
@@ -126,7 +129,7 @@ def paired_differences(plan: StudyPlan, rows: list[dict], scenario: str, metrics
             key = json.dumps(point, sort_keys=True)
             stats = {}
             for spec in metrics:
-                diffs = []
+                diffs, references = [], []
                 for seed in range(plan.seeds):
                     a, b = by.get((variant, key, seed)), by.get((variants[0], key, seed))
                     if a is None or b is None:
@@ -134,17 +137,21 @@ def paired_differences(plan: StudyPlan, rows: list[dict], scenario: str, metrics
                     va, vb = metric_value(a["metrics"], spec), metric_value(b["metrics"], spec)
                     if va is not None and vb is not None:
                         diffs.append(va - vb)
+                        references.append(vb)
                 stats[spec] = (
                     statistics.fmean(diffs) if diffs else None,
                     statistics.stdev(diffs) if len(diffs) > 1 else None,
                     len(diffs),
+                    statistics.fmean(references) if references else None,
                 )
             out.append((variant, point, stats))
     return out
 
 
 def paired_table(plan: StudyPlan, rows: list[dict], scenario: str, metrics: list[str]) -> str:
-    """:func:`paired_differences` as a markdown table ("" when there is none)."""
+    """:func:`paired_differences` as a markdown table ("" when there is none); each cell
+    also gives the mean difference as a percentage of the reference's mean (where that is
+    not 0)."""
     entries = paired_differences(plan, rows, scenario, metrics)
     if not entries:
         return ""
@@ -156,11 +163,13 @@ def paired_table(plan: StudyPlan, rows: list[dict], scenario: str, metrics: list
     for variant, point, stats in entries:
         cells = [variant, *(value_text(point[k]) for k in keys)]
         for spec in metrics:
-            mean, std, n = stats[spec]
+            mean, std, n, reference = stats[spec]
             if mean is None:
                 cells.append("n/a")
             else:
                 text = f"{fmt(mean, digits=3)}" + (f" ± {fmt(std, digits=2)}" if std else "")
+                if reference:
+                    text += f" ({100 * mean / abs(reference):+.1f} %)"
                 cells.append(text + (f" (n={n})" if n < plan.seeds else ""))
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return "\n".join(lines)
@@ -355,7 +364,7 @@ def _write_markdown(plan, result, summary, per_scenario, counts, path, command, 
                 "Paired by seed: each variant's run minus the reference's run of the same "
                 "seed, mean ± sample standard deviation over the seeds (the seeds' noise "
                 "is common to a pair, so this separates the variants more sharply than the "
-                "spread above):",
+                "spread above), and in brackets as a percentage of the reference's mean:",
                 "",
                 paired,
                 "",

@@ -129,7 +129,8 @@ def test_paired_differences_match_each_seed_against_the_reference(tmp_path):
     """Each variant's run minus the reference variant's run of the same seed and point:
     a constant offset with common seed noise gives that offset with no spread, a missing
     or failed partner leaves the seed out (n shown), and the table has a row per variant
-    after the reference. A study without variants, or with one seed, has none."""
+    after the reference, each cell with the difference as a percentage of the reference's
+    mean; with one seed, that one pair. A study without variants has none."""
     text = TINY.replace(f"grid:\n  {KEY}: [{PERIODS[0]}, {PERIODS[1]}]\n", "") + (
         "variants:\n  a: {}\n  b: {gains.wn: 40.0}\n"
     )
@@ -146,15 +147,21 @@ def test_paired_differences_match_each_seed_against_the_reference(tmp_path):
                 }
             )  # fmt: skip
     ((variant, point, stats),) = paired_differences(plan, rows, "free_motion_high", METRIC)
-    mean, std, n = stats[METRIC[0]]
+    mean, std, n, reference = stats[METRIC[0]]
     assert (variant, point, n) == ("b", {}, 2)
     assert mean == pytest.approx(0.002) and std == pytest.approx(0.0, abs=1e-15)
+    assert reference == pytest.approx(np.mean([noise[0], noise[1]]))
     rows[-1]["status"] = "error"
     ((_, _, stats),) = paired_differences(plan, rows, "free_motion_high", METRIC)
     assert stats[METRIC[0]][2] == 1
     table = paired_table(plan, rows, "free_motion_high", METRIC).splitlines()
     assert table[0] == "| variant - a | position_error_max_m.x |"
     assert table[2].startswith("| b | 0.002") and table[2].endswith("(n=1) |")
+    # One pair left (seed 0: reference 0.004): +0.002 is +50 % of it.
+    assert "(+50.0 %)" in table[2]
+    one_seed = plan_study(study_file(tmp_path, text.replace("seeds: 2", "seeds: 1"), "one"))
+    ((_, _, stats),) = paired_differences(one_seed, rows, "free_motion_high", METRIC)
+    assert stats[METRIC[0]][:3] == (pytest.approx(0.002), None, 1)
     assert (
         paired_differences(plan_study(study_file(tmp_path)), rows, "free_motion_high", METRIC) == []
     )
