@@ -261,8 +261,9 @@ def test_the_scheduler_path_runs_on_a_cluster_given_by_address(tmp_path):
 
 
 def test_every_built_in_study_reads_and_builds():
-    """The built-in studies are the issue's six, the payload error and the canopy's base
-    placement; each reads, every
+    """The built-in studies are the issue's six, the payload error, the canopy's base
+    placement and the contact meshes' convergence check (one seed: it pairs meshes on the
+    same draw of the noise; the others have at least three); each reads, every
     variant and every grid value builds a valid scenario on the paper hardware, and the
     ablation's variants are those of the issue that exist (a, b, c, e) beside the paper's
     method."""
@@ -272,13 +273,14 @@ def test_every_built_in_study_reads_and_builds():
         "base_rate",
         "base_speed",
         "canopy_turn",
+        "contact_mesh",
         "link_latency",
         "mismatch",
         "payload",
     ]
     for name in study_names():
         _, study, sets, variants, grid, _ = load_study(name)
-        assert study.seeds >= 3
+        assert study.seeds >= 3 or (name == "contact_mesh" and study.seeds == 1)
         for scenario in study.scenarios:
             for layer in [
                 [],
