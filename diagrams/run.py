@@ -38,6 +38,7 @@ from mobile_osf.diagrams.faults import fault_metrics
 from mobile_osf.diagrams.graph import write_graph
 from mobile_osf.diagrams.polishing_dose import CoverageMap, read_coverage_map, show_coverage_map
 from mobile_osf.diagrams.scenario import (
+    HINTED_SCENES,
     Layer,
     Scenario,
     ScenarioError,
@@ -45,6 +46,7 @@ from mobile_osf.diagrams.scenario import (
     scenario_path,
     scenario_robot,
 )
+from mobile_osf.diagrams.station import contact_meshes
 from mobile_osf.diagrams.step_response import (
     mean_step_settle_s,
     setpoint_switches,
@@ -155,6 +157,13 @@ def setting_warnings(scenario: Scenario) -> list[str]:
         warnings.append(
             f"posture.k_anchor={scenario.posture.k_anchor:g} has no effect in posture mode "
             f"{scenario.posture.mode!r}; it applies only in facing mode"
+        )
+    hint = scenario.contact_mesh.scene_resolution_hint_m
+    if hint != 0 and scenario.scene not in HINTED_SCENES:
+        warnings.append(
+            f"contact_mesh.scene_resolution_hint_m={hint:g} has no effect in scene "
+            f"{scenario.scene!r} (no geometry of it is meshed from a resolution hint); it "
+            f"applies to the scene {' or '.join(map(repr, HINTED_SCENES))}"
         )
     if scenario.coverage.enabled and scenario.coverage.period_s < scenario.plant.time_step:
         warnings.append(
@@ -592,6 +601,8 @@ def compute_metrics(
         "realtime_factor": float(scenario.duration_s / wall_s) if wall_s > 0 else None,
         "wall_s": wall_s,
         "settings": settings,
+        # The hydroelastic meshes as built (contact_mesh's hints snap to Drake's levels).
+        "contact_meshes": contact_meshes(experiment.diagram.GetSubsystemByName("station")),
         # The robot as loaded (a robot YAML's files resolved), so that a result names what
         # ran even when the YAML it came from changes or moves.
         "robot_description": json.loads(json.dumps(dataclasses.asdict(robot))),

@@ -165,11 +165,14 @@ class MetricsConfig(Config, prefix="metrics"):
     switch_settle_s: float = rng(0.5, low=0, high=MAX_DURATION_S, unit="s")
 
 
-# The finest contact meshes a run may ask for: the dome at 1 cm is about 130 000
-# tetrahedra (each halving of the hint quadruples them), the pad at 2 mm about 160 edges
-# around its rim.
-MIN_SCENE_RESOLUTION_M = 0.01
+# The finest contact meshes a run may ask for: the dome at 2.5 cm is 32 768 tetrahedra
+# (each level of refinement quadruples them: 2 cm is 131 072, 1 cm 524 288, 11 s to build
+# and 2.5 GB), the pad at 2 mm about 160 edges around its rim.
+MIN_SCENE_RESOLUTION_M = 0.025
 MIN_TOOL_RESOLUTION_M = 0.002
+# The scenes with a geometry Drake meshes from its resolution hint (the canopy's
+# ellipsoid); the table's compliant box is meshed the same whatever its hint.
+HINTED_SCENES = ("canopy",)
 
 
 @dataclass(kw_only=True)
@@ -180,14 +183,18 @@ class ContactMeshConfig(Config, prefix="contact_mesh"):
 
     # Mesh resolution hint of the scene's compliant geometry (the canopy's dome: 0.1 m in
     # canopy.sdf; the table's box mesh does not depend on it), m: 0 (the default) keeps the
-    # model file's, else in [0.01, 1]. Drake refines the dome's mesh in levels: each
-    # halving of the hint gives four times the tetrahedra and about twice the polygons of
-    # the pad's contact surface.
+    # model file's, else in [0.025, 1]. Drake refines the dome's mesh in levels, so hints
+    # between levels give the same mesh: 0.2-1 m 512 tetrahedra or fewer, 0.099-0.19 m 2048,
+    # 0.05-0.09 m 8192, 0.025-0.049 m 32 768; each level about doubles the polygons of the
+    # pad's contact surface. metrics.json's contact_meshes records the meshes built.
     scene_resolution_hint_m: float = rng(
-        0.0, low=0, high=1, unit="m (0: the model file's, else at least 0.01)"
+        0.0, low=0, high=1, unit="m (0: the model file's, else at least 0.025)"
     )
-    # Mesh resolution hint of the tool's rigid hydroelastic geometry (the pad: 0.02 m in
-    # polishing_tool.sdf), m: 0 (the default) keeps the model file's, else in [0.002, 0.1].
+    # Mesh resolution hint of the tool's hydroelastic geometry (the pad: 0.02 m in
+    # polishing_tool.sdf: a 16-sided disc; 0.04 m an octagon), m: 0 (the default) keeps
+    # the model file's, else in [0.002, 0.1]. It replaces the hint of every collision
+    # geometry of the tool that declares one; Drake uses it for spheres, ellipsoids,
+    # cylinders and capsules (a box or a mesh file is meshed without it).
     tool_resolution_hint_m: float = rng(
         0.0, low=0, high=0.1, unit="m (0: the model file's, else at least 0.002)"
     )

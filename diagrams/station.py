@@ -14,6 +14,7 @@ from pydrake.geometry import (
     Role,
     RoleAssign,
     SceneGraph,
+    VolumeMesh,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
@@ -140,7 +141,8 @@ def set_resolution_hint(
     """Replaces the hydroelastic mesh resolution hint of every collision geometry of the
     model ``instances`` that declares one (before Finalize; the hydroelastic mesh is
     rebuilt from the new hint). Returns how many geometries changed; ``hint_m`` 0 changes
-    none (the model files' hints stay)."""
+    none (the model files' hints stay). Drake meshes only spheres, ellipsoids, cylinders
+    and capsules from the hint: a box's or a mesh file's hint changes nothing."""
     if hint_m == 0:
         return 0
     inspector = scene_graph.model_inspector()
@@ -156,6 +158,33 @@ def set_resolution_hint(
                 scene_graph.AssignRole(plant.get_source_id(), geometry, new, RoleAssign.kReplace)
                 changed += 1
     return changed
+
+
+def contact_meshes(station: Diagram) -> dict[str, dict]:
+    """The hydroelastic meshes the station's scene graph built, per collision geometry
+    (scoped name): its resolution hint (None if it declares none) and its mesh's size,
+    ``tetrahedra`` of a compliant volume mesh or ``triangles`` of a rigid surface mesh.
+    What a run's ``contact_mesh`` hints became (hints between Drake's refinement levels
+    give the same mesh)."""
+    inspector = station.GetSubsystemByName("scene_graph").model_inspector()
+    out = {}
+    for geometry in inspector.GetAllGeometryIds(Role.kProximity):
+        mesh = inspector.maybe_get_hydroelastic_mesh(geometry)
+        if mesh is None:
+            continue
+        props = inspector.GetProximityProperties(geometry)
+        hint = (
+            props.GetProperty("hydroelastic", "resolution_hint")
+            if props.HasProperty("hydroelastic", "resolution_hint")
+            else None
+        )
+        size = (
+            {"tetrahedra": mesh.num_elements()}
+            if isinstance(mesh, VolumeMesh)
+            else {"triangles": mesh.num_triangles()}
+        )
+        out[inspector.GetName(geometry)] = {"resolution_hint_m": hint, **size}
+    return out
 
 
 def make_station(

@@ -298,8 +298,9 @@ def test_a_false_contact_and_a_torque_past_its_limit_are_warnings():
 
 
 def test_settings_that_do_nothing_here_are_warnings():
-    """k_anchor outside facing mode, and a map updated faster than the plant steps, are
-    valid but do nothing more: one warning line each, none for the built-in scenarios."""
+    """k_anchor outside facing mode, a map updated faster than the plant steps, and a
+    scene mesh hint in a scene with nothing meshed from a hint (the table's box) are valid
+    but do nothing more: one warning line each, none for the built-in scenarios."""
     from mobile_osf.diagrams.run import build_scenario, setting_warnings
 
     assert setting_warnings(build_scenario("polish_moving")) == []
@@ -314,6 +315,10 @@ def test_settings_that_do_nothing_here_are_warnings():
         )
     )
     assert "coverage.period_s=0.0005 is shorter than the plant's step" in period
+    hint = "contact_mesh.scene_resolution_hint_m=0.05"
+    (table,) = setting_warnings(build_scenario("force_moving", overrides=[hint]))
+    assert f"{hint} has no effect in scene 'table'" in table and "'canopy'" in table
+    assert setting_warnings(build_scenario("polish_moving", overrides=[hint])) == []
 
 
 def test_an_empty_out_and_an_edge_rule_out_of_order_are_refused(tmp_path, capsys, monkeypatch):

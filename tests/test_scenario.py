@@ -226,7 +226,7 @@ def test_builders_refuse_an_invalid_scenario_object():
         (
             "contact_mesh: {scene_resolution_hint_m: 0.005}",
             r"^contact_mesh\.scene_resolution_hint_m must be 0 \(the model file's\) or in "
-            r"\[0\.01, 1\] m, got 0\.005$",
+            r"\[0\.025, 1\] m, got 0\.005$",
         ),
         (
             "contact_mesh: {tool_resolution_hint_m: 0.001}",

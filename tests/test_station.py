@@ -24,6 +24,7 @@ from mobile_osf.diagrams.scenario import (
     Scenario,
 )
 from mobile_osf.diagrams.station import (
+    contact_meshes,
     make_controller_plant,
     make_station,
     station_plant,
@@ -435,6 +436,12 @@ def test_contact_mesh_hints_rebuild_the_scenes_and_the_tools_meshes():
     assert coarse_pad[dome] == model[dome]
     table = _hydroelastic_meshes(Scenario(scene="table"))
     table_fine = _hydroelastic_meshes(
-        Scenario(scene="table", contact_mesh=ContactMeshConfig(scene_resolution_hint_m=0.02))
+        Scenario(scene="table", contact_mesh=ContactMeshConfig(scene_resolution_hint_m=0.05))
     )
-    assert table_fine["table::top"] == (0.02, table["table::top"][1])
+    assert table_fine["table::top"] == (0.05, table["table::top"][1])
+    # What metrics.json records of the meshes built (contact_meshes) says the same.
+    built = contact_meshes(
+        make_station(Scenario(contact_mesh=ContactMeshConfig(scene_resolution_hint_m=0.05)))
+    )
+    assert built[dome] == {"resolution_hint_m": 0.05, "tetrahedra": finer[dome][1]}
+    assert built[pad] == {"resolution_hint_m": 0.02, "triangles": finer[pad][1]}

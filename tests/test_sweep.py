@@ -182,6 +182,7 @@ def test_metric_keys_are_those_of_metrics_json(swept):
         "planned_liftoff_windows_s",
         "registrations",
         "robot_description",
+        "contact_meshes",
     )
     numeric = {k: v for k, v in m.items() if k not in structured}
     assert set(numeric) == set(METRIC_KEYS)
