@@ -66,8 +66,10 @@ class BenchSettings:
     ticks: int = 2000
     # True for the short CI run (its figures are not the ones to quote).
     quick: bool = False
-    # `--set KEY=VALUE` overrides applied to every benched scenario (and the start-up
-    # run), as `mobile-osf run --set` applies them: a setting's cost, e.g. a contact mesh.
+    # `--set KEY=VALUE` overrides applied to every benched scenario, as `mobile-osf run
+    # --set` applies them: a setting's cost, e.g. a contact mesh. Not to the start-up
+    # figure, which is always STARTUP_SCENARIO as built (a setting valid for the benched
+    # scenarios need not be for it, and what it measures, the kernels' load, is the same).
     overrides: tuple[str, ...] = ()
 
     def validate(self) -> "BenchSettings":
@@ -731,7 +733,7 @@ def run_bench(
             )
     if progress:
         print("bench: start-up (cold cache, then warm) ...", file=sys.stderr, flush=True)
-    startup = measure_startup(overrides=settings.overrides)
+    startup = measure_startup()
     result = merge(records, settings, startup=startup)
     if out_dir is not None:
         out = Path(out_dir)

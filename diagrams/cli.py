@@ -618,6 +618,13 @@ def bench(
     instead, executed instructions per step (callgrind) of the diagram and the plant alone,
     written to ``out_dir/instructions.json``. ``overrides`` (``--set``) apply to every
     benched scenario."""
+    with _checking_input():
+        for text in overrides:
+            if text.split("=", 1)[0].strip() == "duration_s":
+                raise ValueError(
+                    "bench --set duration_s has no effect: the bench times its own span "
+                    "(a 2 s warm-up and 3 s; --quick 1.5 and 0.3 s; --instructions 0.3 s)"
+                )
     if instructions:
         if quick:
             with _checking_input():

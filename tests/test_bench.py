@@ -143,9 +143,10 @@ def test_bench_times_the_update_callback_each_system_registered():
         (
             ("--only", "polish_moving", "--set", "contact_mesh.scene_resolution_hint_m=2"),
             "contact_mesh.scene_resolution_hint_m must be in [0, 1] m (0: the model file's, "
-            "else at least 0.01), got 2.0",
+            "else at least 0.025), got 2.0",
         ),
         (("--instructions", "--set", "gains.wn=-1"), "gains.wn"),
+        (("--set", "duration_s=0.5"), "bench --set duration_s has no effect"),
     ],
 )
 def test_bench_rejects_bad_input_on_one_line(tmp_path, args, message):
@@ -202,3 +203,34 @@ def test_instructions_refuse_quick_on_one_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "--quick does not apply" in result.stderr
     assert not (tmp_path / "i").exists()
+
+
+def test_instruction_count_passes_the_overrides_to_the_counted_child(monkeypatch):
+    """bench --instructions --set reaches the process valgrind counts: count() puts the
+    overrides on the child's command line, and the child's argument parsing hands them to
+    the scenario it builds (checked without valgrind: the command is captured, and the
+    child's entry point is called with a stand-in for the run)."""
+    from mobile_osf.diagrams import instructions
+
+    commands = []
+
+    class Captured(Exception):
+        pass
+
+    def popen(command, **_):
+        commands.append(command)
+        raise Captured
+
+    monkeypatch.setattr(instructions.shutil, "which", lambda tool: f"/usr/bin/{tool}")
+    monkeypatch.setattr(instructions.subprocess, "Popen", popen)
+    overrides = ["contact_mesh.tool_resolution_hint_m=0.04", "gains.wn=40"]
+    with pytest.raises(Captured):
+        instructions.count("polish_moving", "plant", overrides=overrides)
+    (command,) = commands
+    child_args = command[command.index("--child") :]
+    assert child_args[0] == "--child" and child_args[-2:] == overrides
+    seen = []
+    monkeypatch.setattr(instructions, "_child", lambda *args: seen.append(args))
+    assert instructions.main(child_args) == 0
+    (args,) = seen
+    assert args[:2] == ("polish_moving", "plant") and list(args[-1]) == overrides
