@@ -314,6 +314,25 @@ def write_outputs(plan: StudyPlan, result: StudyRun, folder: Path, command: str)
         "set": plan.overrides,
         "metrics": plan.metrics,
         "summary": summary,
+        # Per scenario: each variant after the first minus the first, paired by seed.
+        "paired": {
+            scenario: [
+                {
+                    "variant": variant,
+                    "point": point,
+                    "metrics": {
+                        spec: dict(
+                            zip(("mean", "std", "n", "reference_mean"), stats[spec], strict=True)
+                        )
+                        for spec in per_scenario[scenario]
+                    },
+                }
+                for variant, point, stats in paired_differences(
+                    plan, result.rows, scenario, per_scenario[scenario]
+                )
+            ]
+            for scenario in plan.scenarios
+        },
         "runs": [
             {k: v for k, v in r.items() if k not in ("metrics", "folder")}
             | {"metrics": {m: metric_value(r["metrics"], m) for m in plan.metrics}}
@@ -359,7 +378,17 @@ def _write_markdown(plan, result, summary, per_scenario, counts, path, command, 
         metrics = per_scenario[scenario]
         lines += [f"## {scenario}", "", markdown_table(plan, summary, scenario, metrics), ""]
         paired = paired_table(plan, result.rows, scenario, metrics)
-        if paired:
+        if paired and plan.seeds == 1:
+            lines += [
+                "Paired: each variant's run minus the reference's run (one seed: the same "
+                "draws of the hardware's noise, though not the same trajectory, so a "
+                "difference includes how the run's events moved; no spread to judge it "
+                "by), and in brackets as a percentage of the reference:",
+                "",
+                paired,
+                "",
+            ]
+        elif paired:
             lines += [
                 "Paired by seed: each variant's run minus the reference's run of the same "
                 "seed, mean ± sample standard deviation over the seeds (the seeds' noise "

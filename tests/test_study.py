@@ -162,6 +162,23 @@ def test_paired_differences_match_each_seed_against_the_reference(tmp_path):
     one_seed = plan_study(study_file(tmp_path, text.replace("seeds: 2", "seeds: 1"), "one"))
     ((_, _, stats),) = paired_differences(one_seed, rows, "free_motion_high", METRIC)
     assert stats[METRIC[0]][:3] == (pytest.approx(0.002), None, 1)
+    # study.json carries the same pairs; study.md says what one seed's pair is.
+    from mobile_osf.diagrams.study import StudyRun
+
+    one_rows = [r | {"status": "ok"} for r in rows if r["seed"] == 0]
+    for r in one_rows:
+        r.update(label=r["variant"], key=r["variant"], error=None, wall_s=1.0, host="h", pid=1)
+    out = tmp_path / "out"
+    out.mkdir()
+    write_outputs(one_seed, StudyRun(one_rows, 0, 2, 2.0, 1, "test"), out, "study one")
+    (pair,) = json.loads((out / "study.json").read_text())["paired"]["free_motion_high"]
+    assert pair["variant"] == "b"
+    assert pair["metrics"][METRIC[0]] == {
+        "mean": pytest.approx(0.002), "std": None, "n": 1, "reference_mean": pytest.approx(0.004)
+    }  # fmt: skip
+    markdown = (out / "study.md").read_text()
+    assert "one seed: the same draws of the hardware's noise, though not the same" in markdown
+    assert "(+50.0 %)" in markdown
     assert (
         paired_differences(plan_study(study_file(tmp_path)), rows, "free_motion_high", METRIC) == []
     )
@@ -262,8 +279,8 @@ def test_the_scheduler_path_runs_on_a_cluster_given_by_address(tmp_path):
 
 def test_every_built_in_study_reads_and_builds():
     """The built-in studies are the issue's six, the payload error, the canopy's base
-    placement and the contact meshes' convergence check (one seed: it pairs meshes on the
-    same draw of the noise; the others have at least three); each reads, every
+    placement and the contact meshes' convergence check (one seed: a scan; the others, its
+    follow-up contact_mesh_seeds included, have at least three); each reads, every
     variant and every grid value builds a valid scenario on the paper hardware, and the
     ablation's variants are those of the issue that exist (a, b, c, e) beside the paper's
     method."""
@@ -274,6 +291,7 @@ def test_every_built_in_study_reads_and_builds():
         "base_speed",
         "canopy_turn",
         "contact_mesh",
+        "contact_mesh_seeds",
         "link_latency",
         "mismatch",
         "payload",

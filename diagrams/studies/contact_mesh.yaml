@@ -1,14 +1,16 @@
 # The convergence check of the hydroelastic contact meshes (README, "The contact meshes"):
 # every contact scenario with the model files' meshes (the canopy's dome at 0.1 m, the pad
-# at 0.02 m) against a coarser and a finer one of each, one seed, paired. A coarser mesh is
-# worth taking only if every metric moves by less than 5 %; a finer one shows how far the
-# model files' meshes are from converged (mobile-osf study contact_mesh: 45 runs, 35 min
+# at 0.02 m) against a coarser and a finer one of each, one seed, paired: a scan. A
+# coarser mesh is worth taking only if every metric moves by less than 5 %; a finer one
+# shows how far the model files' meshes are from converged. One seed cannot tell a mesh's
+# effect on a maximum from how the run's events moved: contact_mesh_seeds repeats the
+# nearest candidates over three seeds (mobile-osf study contact_mesh: 45 runs, 35 min
 # measured on 2 cores, polish_canopy's five 256 s runs the most of it).
 description: >-
   The contact meshes' resolution hints: the model files' (the canopy's dome 0.1 m, the
   pad 0.02 m) against the dome at 0.2 and 0.05 m and the pad at 0.04 and 0.01 m, each
-  scenario at its own duration, paper hardware, one seed (the difference of each pair is
-  the mesh's alone: the same draws of the hardware's noise).
+  scenario at its own duration, paper hardware, one seed (each pair shares the draws of
+  the hardware's noise, not the trajectory: a scan, contact_mesh_seeds the check).
 scenarios:
   - force_stationary
   - force_moving
