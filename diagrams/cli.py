@@ -640,9 +640,9 @@ def bench(
 
     with _checking_input():
         names = list(dict.fromkeys(only)) if only else batch_scenario_names()
-        for n in names:
-            build_scenario(n, overrides=overrides)
+        built = [build_scenario(n, overrides=overrides) for n in names]
         _check_out_folder(out_dir)
+    _warn(*built)
     settings = replace(QUICK_SETTINGS if quick else DEFAULT_SETTINGS, overrides=tuple(overrides))
     try:
         result = run_bench(names=names, settings=settings, out_dir=out_dir, progress=not quiet)
@@ -662,9 +662,9 @@ def _bench_instructions(
 
     with _checking_input():
         names = list(dict.fromkeys(only)) if only else list(DEFAULT_NAMES)
-        for n in names:
-            build_scenario(n, overrides=overrides)
+        built = [build_scenario(n, overrides=overrides) for n in names]
         _check_out_folder(out_dir)
+    _warn(*built)
     try:
         result = measure(names, progress=not quiet, overrides=overrides)
     except BenchError as e:

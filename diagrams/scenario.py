@@ -184,9 +184,10 @@ class ContactMeshConfig(Config, prefix="contact_mesh"):
     # Mesh resolution hint of the scene's compliant geometry (the canopy's dome: 0.1 m in
     # canopy.sdf; the table's box mesh does not depend on it), m: 0 (the default) keeps the
     # model file's, else in [0.025, 1]. Drake refines the dome's mesh in levels, so hints
-    # between levels give the same mesh: 0.2-1 m 512 tetrahedra or fewer, 0.099-0.19 m 2048,
-    # 0.05-0.09 m 8192, 0.025-0.049 m 32 768; each level about doubles the polygons of the
-    # pad's contact surface. metrics.json's contact_meshes records the meshes built.
+    # between levels give the same mesh; the levels change at pi x 1 m / 2^k (the dome's
+    # 1 m semi-axis): above 0.196 m 512 tetrahedra or fewer, 0.098-0.196 m 2048, 0.049-0.098
+    # m 8192, 0.025-0.049 m 32 768; each level about doubles the polygons of the pad's
+    # contact surface. metrics.json's contact_meshes records the meshes built.
     scene_resolution_hint_m: float = rng(
         0.0, low=0, high=1, unit="m (0: the model file's, else at least 0.025)"
     )

@@ -7,6 +7,7 @@ import json
 import math
 import shutil
 import subprocess
+from dataclasses import replace
 
 import pytest
 from cli_runner import cli
@@ -234,3 +235,38 @@ def test_instruction_count_passes_the_overrides_to_the_counted_child(monkeypatch
     assert instructions.main(child_args) == 0
     (args,) = seen
     assert args[:2] == ("polish_moving", "plant") and list(args[-1]) == overrides
+
+
+def test_run_bench_measures_the_start_up_without_the_overrides(monkeypatch, tmp_path):
+    """bench --set applies to the benched scenarios' processes, not to the start-up figure
+    (free_motion_low as built: a setting valid for a benched Panda, its q0, need not be
+    valid there, and it would fail only after the whole bench had run)."""
+    from mobile_osf.diagrams import bench
+
+    calls = {}
+    monkeypatch.setattr(
+        bench, "_run_child", lambda name, settings: calls.setdefault("child", settings)
+    )
+    monkeypatch.setattr(
+        bench, "measure_startup", lambda *a, **k: calls.setdefault("startup", (a, k))
+    )
+    monkeypatch.setattr(bench, "merge", lambda *a, **k: {})
+    overrides = ("contact_mesh.tool_resolution_hint_m=0.04",)
+    settings = replace(bench.QUICK_SETTINGS, overrides=overrides)
+    bench.run_bench(names=["polish_moving"], settings=settings, out_dir=None, progress=False)
+    assert calls["child"].overrides == overrides
+    assert calls["startup"] == ((), {})
+
+
+def test_bench_warns_of_a_scene_hint_that_does_nothing(tmp_path):
+    """A --set that is valid but does nothing in a benched scenario (the scene's mesh hint
+    on the table's box) is a warning line before the bench starts (here the instruction
+    bench, stopped at once by a PATH without valgrind)."""
+    result = cli(
+        "bench", "--instructions", "--quiet", "--out", str(tmp_path / "i"), "--only",
+        "force_stationary", "--set", "contact_mesh.scene_resolution_hint_m=0.05",
+        env={"PATH": str(tmp_path)},
+    )  # fmt: skip
+    warning, error = result.stderr.splitlines()
+    assert warning.startswith("mobile-osf: warning: contact_mesh.scene_resolution_hint_m=0.05")
+    assert "has no effect in scene 'table'" in warning and "valgrind not found" in error
