@@ -176,15 +176,13 @@ _STARTUP_CHILD = """
 import os, sys, time
 from mobile_osf.diagrams.experiment import make_experiment, resolve_initial_configuration
 from mobile_osf.diagrams.run import build_scenario, simulate
-scenario = resolve_initial_configuration(
-    build_scenario(sys.argv[1], overrides=sys.argv[2:], duration_s=0.001)
-)
+scenario = resolve_initial_configuration(build_scenario(sys.argv[1], duration_s=0.001))
 simulate(make_experiment(scenario))
 print(time.time() - float(os.environ["MOBILE_OSF_T0"]))
 """
 
 
-def measure_startup(name: str = STARTUP_SCENARIO, overrides: Sequence[str] = ()) -> dict:
+def measure_startup(name: str = STARTUP_SCENARIO) -> dict:
     """Seconds from starting a process to its first simulated step of ``name``: ``cold``
     with an empty compilation cache (numba's, in a fresh NUMBA_CACHE_DIR: the first run
     after an install), then ``warm`` (the same cache, now filled: every later run), and
@@ -196,7 +194,7 @@ def measure_startup(name: str = STARTUP_SCENARIO, overrides: Sequence[str] = ())
         for label in ("cold", "warm"):
             env = {**os.environ, "NUMBA_CACHE_DIR": cache, "MOBILE_OSF_T0": repr(time.time())}
             result = subprocess.run(
-                [sys.executable, "-c", _STARTUP_CHILD, name, *overrides],
+                [sys.executable, "-c", _STARTUP_CHILD, name],
                 capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL,
             )  # fmt: skip
             if result.returncode != 0:

@@ -34,6 +34,7 @@ from mobile_osf.diagrams.run import (
     RunResult,
     batch_scenario_names,
     build_scenario,
+    override_keys,
     run,
     run_warnings,
     scenario_names,
@@ -619,12 +620,11 @@ def bench(
     written to ``out_dir/instructions.json``. ``overrides`` (``--set``) apply to every
     benched scenario."""
     with _checking_input():
-        for text in overrides:
-            if text.split("=", 1)[0].strip() == "duration_s":
-                raise ValueError(
-                    "bench --set duration_s has no effect: the bench times its own span "
-                    "(a 2 s warm-up and 3 s; --quick 1.5 and 0.3 s; --instructions 0.3 s)"
-                )
+        if "duration_s" in override_keys(overrides):
+            raise ValueError(
+                "bench --set duration_s has no effect: the bench times its own span "
+                "(a 2 s warm-up and 3 s; --quick 1.5 and 0.3 s; --instructions 0.3 s)"
+            )
     if instructions:
         if quick:
             with _checking_input():
@@ -638,11 +638,7 @@ def bench(
         run_bench,
     )
 
-    with _checking_input():
-        names = list(dict.fromkeys(only)) if only else batch_scenario_names()
-        built = [build_scenario(n, overrides=overrides) for n in names]
-        _check_out_folder(out_dir)
-    _warn(*built)
+    names = _bench_names(only, batch_scenario_names(), overrides, out_dir)
     settings = replace(QUICK_SETTINGS if quick else DEFAULT_SETTINGS, overrides=tuple(overrides))
     try:
         result = run_bench(names=names, settings=settings, out_dir=out_dir, progress=not quiet)
@@ -654,17 +650,27 @@ def bench(
     return 0
 
 
+def _bench_names(
+    only: Sequence[str], defaults: Sequence[str], overrides: Sequence[str], out_dir: str | Path
+) -> list[str]:
+    """The scenarios a bench measures (``only``, else ``defaults``), each built with the
+    ``--set`` overrides and the output folder checked before anything runs (bad input: one
+    line, exit 2); the settings that do nothing in them are warned of."""
+    with _checking_input():
+        names = list(dict.fromkeys(only)) if only else list(defaults)
+        built = [build_scenario(n, overrides=overrides) for n in names]
+        _check_out_folder(out_dir)
+    _warn(*built)
+    return names
+
+
 def _bench_instructions(
     *, out_dir: str | Path, only: Sequence[str], quiet: bool, overrides: Sequence[str] = ()
 ) -> int:
     from mobile_osf.diagrams.bench import BenchError
     from mobile_osf.diagrams.instructions import DEFAULT_NAMES, format_table, measure
 
-    with _checking_input():
-        names = list(dict.fromkeys(only)) if only else list(DEFAULT_NAMES)
-        built = [build_scenario(n, overrides=overrides) for n in names]
-        _check_out_folder(out_dir)
-    _warn(*built)
+    names = _bench_names(only, DEFAULT_NAMES, overrides, out_dir)
     try:
         result = measure(names, progress=not quiet, overrides=overrides)
     except BenchError as e:

@@ -9,6 +9,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -104,6 +105,11 @@ def parse_override(text: str) -> str:
     for part in reversed(parts):
         yaml = f"{{{part}: {yaml}}}"
     return yaml
+
+
+def override_keys(texts: Iterable[str]) -> set[str]:
+    """The dotted field names that ``--set`` texts (``key=value``) set."""
+    return {text.split("=", 1)[0].strip() for text in texts}
 
 
 DEFAULT_HARDWARE = "paper"

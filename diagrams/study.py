@@ -45,7 +45,13 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from mobile_osf.controllers.checks import check_value, leaves, rng, text
 from mobile_osf.diagrams.experiment import make_experiment
-from mobile_osf.diagrams.run import build_scenario, parse_override, run, scenario_names
+from mobile_osf.diagrams.run import (
+    build_scenario,
+    override_keys,
+    parse_override,
+    run,
+    scenario_names,
+)
 from mobile_osf.diagrams.scenario import (
     MAX_DURATION_S,
     Scenario,
@@ -301,10 +307,6 @@ def load_study(name_or_file: str) -> tuple[str, StudyFile, list[str], dict, dict
     return path.stem, study, sets, variants, grid, path
 
 
-def _keys(texts: Iterable[str]) -> set[str]:
-    return {t.split("=", 1)[0].strip() for t in texts}
-
-
 def _label(scenario: str, variant: str | None, point: dict, seed: int, seeds: int) -> str:
     parts = [scenario]
     if variant is not None:
@@ -368,11 +370,11 @@ def plan_study(name_or_file: str, *, overrides: Sequence[str] = ()) -> StudyPlan
     name, study, sets, variants, grid, path = load_study(name_or_file)
     for text_ in overrides:
         parse_override(text_)
-    clash = _keys(overrides) & set(grid)
+    clash = override_keys(overrides) & set(grid)
     if clash:
         raise ScenarioError(f"--set {sorted(clash)[0]} is a grid key of study {name}; keep one")
     for variant, texts in variants.items():
-        clash = _keys(texts) & set(grid)
+        clash = override_keys(texts) & set(grid)
         if clash:
             raise ScenarioError(
                 f"variants.{variant} sets {sorted(clash)[0]}, a grid key of study {name}"

@@ -38,7 +38,7 @@ from pydrake.common.yaml import yaml_load
 from mobile_osf.diagrams.environment import describe, versions
 from mobile_osf.diagrams.experiment import make_experiment
 from mobile_osf.diagrams.report import fmt
-from mobile_osf.diagrams.run import build_scenario, parse_override
+from mobile_osf.diagrams.run import build_scenario, override_keys, parse_override
 from mobile_osf.diagrams.scenario import Scenario, ScenarioError
 from mobile_osf.diagrams.yaml_input import reject_tags
 
@@ -302,7 +302,7 @@ def plan_sweep(
         if key in table:
             raise ScenarioError(f"--vary {key} is given twice; list all its values in one")
         table[key] = texts
-    set_keys = {text.split("=", 1)[0].strip() for text in overrides}
+    set_keys = override_keys(overrides)
     for key in table:
         if key in set_keys:
             raise ScenarioError(f"--vary {key} is also given with --set; keep one")
